@@ -1,0 +1,17 @@
+// Procedural bar meshes: a structured grid of cubes split into tets.
+#pragma once
+#include "tetdeform/tet_mesh.h"
+
+namespace tetdeform {
+
+// A box [0,sx] x [0,sy] x [0,sz] with nx*ny*nz cells, each split into 5 or 6 tets (5: alternating
+// orientation so faces match; 6: Kuhn split around the main diagonal). Returns a validated mesh.
+TetMesh makeBar(int nx, int ny, int nz, double sx, double sy, double sz, int tets_per_cell = 6);
+
+// A 1 x 1 x 4 bar (long axis z) of about `tets` tets.
+TetMesh makeBarWithTets(int tets, int tets_per_cell = 6);
+
+// Vertices of mesh with coordinate `axis` within tol of value.
+std::vector<int> verticesWhere(const TetMesh& mesh, int axis, double value, double tol = 1e-9);
+
+}  // namespace tetdeform

@@ -1,0 +1,71 @@
+// Flip-free minimisation of an Objective under Constraints.
+//
+// Projected Newton (analytic PSD Hessians, sparse Cholesky or preconditioned CG), or the paper's
+// own inexact Newton ("paper" mode, Sec. 4.3). Handles are reached by a flip-free continuation:
+// each Newton step also carries the constrained points the rest of the way to their targets, and
+// the step is cut at the exact flip bound, so a handle moves only as far as the mesh can follow.
+#pragma once
+#include <atomic>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "tetdeform/constraints.h"
+#include "tetdeform/objective.h"
+
+namespace tetdeform {
+
+enum class SolverMode { ProjectedNewton, Paper };
+enum class LinearSolver { Auto, Cholesky, CG };
+enum class Status { Converged, IterationLimit, TimeLimit, Unreachable, Cancelled, InvalidInput };
+
+const char* statusName(Status s);
+SolverMode solverModeFromName(const std::string& name);  // "newton" | "paper"
+
+struct SolverOptions {
+  SolverMode mode = SolverMode::ProjectedNewton;
+  LinearSolver linear = LinearSolver::Auto;
+  // Auto picks CG at or above this many free unknowns (see README's benchmark).
+  int cg_threshold = 150000;
+  int max_iterations = 200;
+  // Stop when ||g|| <= gradient_tolerance * ||g_0|| after the targets are reached ...
+  double gradient_tolerance = 1e-6;
+  // ... or when an iteration lowers the energy by less than energy_tolerance * |E|.
+  double energy_tolerance = 1e-10;
+  double cg_tolerance = 1e-4;  // relative residual of the inner CG solves
+  int cg_max_iterations = 1000;
+  double armijo = 1e-4;      // mu of the Armijo condition
+  double backtrack = 0.5;    // beta of the backtracking
+  double flip_safety = 0.9;  // fraction of the exact flip bound a step may take
+  // Give up on reaching the targets when this many successive steps move them < 1e-9 of the way.
+  int max_stalled_steps = 20;
+  double time_limit_seconds = 0.0;  // 0: none
+  // Called after each iteration with (iteration, energy); return false to cancel.
+  std::function<bool(int, double)> progress;
+  // Checked every iteration; set from another thread to cancel.
+  const std::atomic<bool>* cancel = nullptr;
+};
+
+struct SolveResult {
+  Points positions;  // #V by 3: the last iterate (flip-free for barrier metrics); the start for InvalidInput
+                     // Converged/IterationLimit/TimeLimit
+  Status status = Status::InvalidInput;
+  std::string message;
+  int iterations = 0;
+  int cg_iterations = 0;
+  int reach_iterations = 0;  // iterations spent carrying handles to their targets
+  double energy = 0.0;
+  double handle_error = 0.0;
+  std::vector<double> energy_history;  // energy after each iteration
+  std::vector<bool> targets_reached;   // per iteration: were the targets reached before it
+  double element_seconds = 0.0;        // energy, gradient and Hessian evaluation
+  double solve_seconds = 0.0;          // linear solves
+  double total_seconds = 0.0;
+  std::string linear_solver;  // "cholmod", "ldlt", "cg"
+};
+
+// Minimises objective from start (#V by 3, must be flip-free) subject to constraints.
+SolveResult solve(const Objective& objective, const Constraints& constraints, const Points& start,
+                  const SolverOptions& options = {});
+
+}  // namespace tetdeform

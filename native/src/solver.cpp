@@ -1,0 +1,297 @@
+#include "tetdeform/solver.h"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <stdexcept>
+
+#include "assembly.h"
+#include "constraint_system.h"
+#include "linear_solver.h"
+#include "tetdeform/flip_bound.h"
+#include "tetdeform/metrics.h"
+
+namespace tetdeform {
+
+const char* statusName(Status s) {
+  switch (s) {
+    case Status::Converged:
+      return "converged";
+    case Status::IterationLimit:
+      return "iteration_limit";
+    case Status::TimeLimit:
+      return "time_limit";
+    case Status::Unreachable:
+      return "unreachable";
+    case Status::Cancelled:
+      return "cancelled";
+    case Status::InvalidInput:
+      return "invalid_input";
+  }
+  return "?";
+}
+
+SolverMode solverModeFromName(const std::string& name) {
+  if (name == "newton") return SolverMode::ProjectedNewton;
+  if (name == "paper") return SolverMode::Paper;
+  throw std::invalid_argument("unknown solver mode '" + name + "' (expected newton or paper)");
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+Points step(const Points& X, const Eigen::VectorXd& d, double alpha) {
+  Points Y = X;
+  Eigen::Map<Eigen::VectorXd>(Y.data(), Y.size()) += alpha * d;
+  return Y;
+}
+
+Points asPoints(const Eigen::VectorXd& d) {
+  return Eigen::Map<const Points>(d.data(), d.size() / 3, 3);
+}
+
+// Checks the start and reports the first problem, or "" when it is usable.
+std::string checkStart(const Objective& obj, const Points& start) {
+  const TetMesh& mesh = obj.mesh();
+  if (start.rows() != mesh.numVertices())
+    return "start has " + std::to_string(start.rows()) + " vertices, the mesh " +
+           std::to_string(mesh.numVertices());
+  if (!start.allFinite()) return "start positions are not all finite";
+  int inverted = 0;
+  for (int t = 0; t < mesh.numTets(); ++t)
+    if (!(edgeMatrix(start, mesh.tets(), t).determinant() > 0.0)) ++inverted;
+  if (inverted) return "start has " + std::to_string(inverted) + " inverted or flat tets";
+  if (!std::isfinite(obj.energy(start))) return "start energy is infinite";
+  return "";
+}
+
+// One Newton problem: the assembled system, restricted to the unknowns the constraints leave.
+class NewtonSystem {
+ public:
+  NewtonSystem(const Objective& obj, const ConstraintSystem& cs, LinearSolverBase& linear)
+      : cs_(cs), linear_(linear), assembler_(obj, cs.fixed(), linear.needsFull()) {}
+
+  // Energy, gradient g (fixed rows zero) and Hessian at X; hdx = H * dx for the predictor.
+  double evaluate(const Points& X, HessianKind kind, const Eigen::VectorXd& dx, Eigen::VectorXd& g,
+                  Eigen::VectorXd& hdx) {
+    return assembler_.evaluate(X, &g, kind, &dx, &hdx);
+  }
+
+  // Direction d (3 #V) with d = dx + Z y and Z^T H Z y = -Z^T (g + H dx).
+  bool direction(const Eigen::VectorXd& rhs_full, Eigen::VectorXd& d) {
+    const SparseMatrix& H = assembler_.hessian();
+    if (!cs_.hasLinearRows()) {
+      Eigen::VectorXd rhs = rhs_full;
+      zeroFixed(rhs);
+      return linear_.solve(H, rhs, d);
+    }
+    const SparseMatrix& Z = cs_.basis();
+    SparseMatrix full;
+    if (linear_.needsFull())
+      full = H;
+    else
+      full = H.selfadjointView<Eigen::Lower>();
+    SparseMatrix reduced = Z.transpose() * full * Z;
+    if (!linear_.needsFull()) reduced = reduced.triangularView<Eigen::Lower>();
+    Eigen::VectorXd rhs = rhs_full;
+    zeroFixed(rhs);
+    Eigen::VectorXd y;
+    if (Z.cols() == 0) {  // the constraints pin every unknown: nothing left to solve
+      d.setZero(rhs.size());
+      return true;
+    }
+    if (!linear_.solve(reduced, Z.transpose() * rhs, y)) return false;
+    d = Z * y;
+    return true;
+  }
+
+  // Gradient as the solver sees it: only the unknowns it may move.
+  double gradientNorm(const Eigen::VectorXd& g) const {
+    if (!cs_.hasLinearRows()) return g.norm();
+    return (cs_.basis().transpose() * g).norm();
+  }
+
+ private:
+  void zeroFixed(Eigen::VectorXd& v) const {
+    for (size_t i = 0; i < cs_.fixed().size(); ++i)
+      if (cs_.fixed()[i]) v.segment<3>(3 * i).setZero();
+  }
+
+  const ConstraintSystem& cs_;
+  LinearSolverBase& linear_;
+  Assembler assembler_;
+};
+
+}  // namespace
+
+SolveResult solve(const Objective& objective, const Constraints& constraints, const Points& start,
+                  const SolverOptions& opt) {
+  const auto t0 = Clock::now();
+  SolveResult res;
+  res.positions = start;
+  const TetMesh& mesh = objective.mesh();
+  auto invalid = [&](const std::string& why) {
+    res.status = Status::InvalidInput;
+    res.message = why;
+    res.total_seconds = since(t0);
+    return res;
+  };
+  if (std::string why = checkStart(objective, start); !why.empty()) return invalid(why);
+
+  std::unique_ptr<ConstraintSystem> cs;
+  try {
+    cs = std::make_unique<ConstraintSystem>(constraints, mesh.rest(), start);
+  } catch (const std::invalid_argument& e) {
+    return invalid(e.what());
+  }
+  std::vector<char> used(mesh.numVertices(), 0);
+  for (const Term& t : objective.terms())
+    for (int a = 0; a < 4; ++a) used[mesh.tets()(t.tet, a)] = 1;
+  cs->fixUnused(used);
+
+  const bool paper = opt.mode == SolverMode::Paper;
+  const bool barrier = hasBarrier(objective.metric());
+  int free_unknowns = 0;
+  for (char f : cs->fixed()) free_unknowns += f ? 0 : 3;
+  const bool use_cg = paper || opt.linear == LinearSolver::CG ||
+                      (opt.linear == LinearSolver::Auto && free_unknowns >= opt.cg_threshold);
+  std::unique_ptr<LinearSolverBase> linear =
+      use_cg ? makeConjugateGradient(opt.cg_tolerance, opt.cg_max_iterations) : makeCholesky();
+  res.linear_solver = linear->name();
+  NewtonSystem system(objective, *cs, *linear);
+  const HessianKind kind = paper ? HessianKind::Exact : HessianKind::Projected;
+
+  // Continuation: targets(lambda) runs from the start (lambda = 0) to the goal (lambda = 1).
+  // Transform paths are cut into pieces of at most 30 degrees, so that each straight sub-step
+  // stays close to the rotation.
+  double lambda = 0.0;
+  const double max_dlambda = std::min(1.0, (M_PI / 6.0) / std::max(cs->maxRotation(), 1e-12));
+  double dlambda = max_dlambda;
+  bool reached = false;
+  int stalled = 0;
+  double g_ref = -1.0;
+  Points X = start;
+  double E = objective.energy(X);
+  Eigen::VectorXd g, hdx, d;
+  res.status = Status::IterationLimit;
+
+  for (int it = 0; it < opt.max_iterations; ++it) {
+    if ((opt.cancel && opt.cancel->load())) {
+      res.status = Status::Cancelled;
+      break;
+    }
+    if (opt.time_limit_seconds > 0 && since(t0) > opt.time_limit_seconds) {
+      res.status = Status::TimeLimit;
+      break;
+    }
+    const double trial = reached ? 1.0 : std::min(1.0, lambda + dlambda);
+    const Points T = cs->targets(trial);
+    const Eigen::VectorXd dx =
+        reached ? Eigen::VectorXd::Zero(3 * X.rows()) : cs->displacement(X, T);
+
+    auto te = Clock::now();
+    E = system.evaluate(X, kind, dx, g, hdx);
+    res.element_seconds += since(te);
+    const double gnorm = system.gradientNorm(g);
+    if (reached) {
+      if (g_ref < 0) g_ref = std::max(gnorm, 1e-300);
+      if (gnorm <= opt.gradient_tolerance * g_ref) {
+        res.status = Status::Converged;
+        break;
+      }
+    }
+
+    auto ts = Clock::now();
+    const bool ok = system.direction(-(g + hdx), d);
+    res.solve_seconds += since(ts);
+    res.cg_iterations += linear->iterations;
+    if (!ok) {
+      res.status = Status::Unreachable;
+      res.message = "the linear solve failed";
+      break;
+    }
+    d += dx;
+    // The paper's safeguard: fall back to steepest descent when d is not a descent direction.
+    if (reached && g.dot(d) > -1e-12 * d.squaredNorm()) d = -g;
+
+    double alpha = 1.0;
+    if (barrier && !paper)
+      alpha = std::min(
+          1.0, opt.flip_safety * flipBound(X, asPoints(d), mesh.tets(), 1.0 / opt.flip_safety));
+    double E_new = std::numeric_limits<double>::infinity();
+    const double slope = g.dot(d);
+    int backtracks = 0;
+    for (; backtracks < 60; ++backtracks, alpha *= opt.backtrack) {
+      E_new = objective.energy(step(X, d, alpha));
+      // While reaching, the handles move and the energy may rise: only finiteness is asked.
+      if (std::isfinite(E_new) && (!reached || E_new <= E + opt.armijo * alpha * slope)) break;
+    }
+    if (backtracks == 60) {
+      if (reached) {  // no decrease left at machine precision
+        res.status = Status::Converged;
+        break;
+      }
+      alpha = 0.0;
+    }
+    const bool was_reached = reached;
+    if (alpha > 0.0) X = step(X, d, alpha);
+    if (!reached) {
+      // Part of the path gained: the whole sub-step, or the fraction alpha of it.
+      const double gained = std::min(alpha, 1.0) * (trial - lambda);
+      stalled = gained < 1e-6 ? stalled + 1 : 0;
+      if (alpha >= 1.0) {
+        lambda = trial;
+        dlambda = std::min(max_dlambda, 2.0 * dlambda);
+        if (lambda >= 1.0) {
+          reached = true;
+          res.reach_iterations = it + 1;
+        }
+      } else {
+        dlambda = std::max(1e-12, dlambda * std::max(0.25, alpha));
+      }
+      E_new = objective.energy(X);
+    }
+    ++res.iterations;
+    res.energy_history.push_back(E_new);
+    res.targets_reached.push_back(was_reached);
+    const double decrease = E - E_new;
+    E = E_new;
+    if (opt.progress && !opt.progress(res.iterations, E)) {
+      res.status = Status::Cancelled;
+      break;
+    }
+    if (stalled >= opt.max_stalled_steps) {
+      res.status = Status::Unreachable;
+      res.message = "the targets cannot be reached without inverting a tet";
+      break;
+    }
+    if (was_reached && decrease >= 0.0 && decrease <= opt.energy_tolerance * std::abs(E)) {
+      res.status = Status::Converged;
+      break;
+    }
+  }
+
+  res.positions = X;
+  res.energy = objective.energy(X);
+  res.handle_error = handleError(constraints, X, mesh.rest());
+  if (res.status == Status::Converged) {
+    const double diag =
+        (mesh.rest().colwise().maxCoeff() - mesh.rest().colwise().minCoeff()).norm();
+    if (res.handle_error > 1e-6 * diag) {
+      res.status = Status::Unreachable;
+      res.message = "the targets contradict each other: least-squares handle error " +
+                    std::to_string(res.handle_error);
+    }
+  }
+  if (res.status == Status::IterationLimit && !reached)
+    res.message = "iteration limit reached before the handles reached their targets";
+  res.total_seconds = since(t0);
+  return res;
+}
+
+}  // namespace tetdeform

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Installs what tetdeform needs on Debian 12 (only what is missing), then builds Release into build/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PACKAGES=(g++ cmake ninja-build libeigen3-dev libtet1.5-dev pybind11-dev python3-dev python3-numpy
+          python3-pytest libsuitesparse-dev libgtest-dev blender)
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "setup: installing ${missing[*]}"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+# Blender 3.4.1 from Debian runs the system Python 3.11: the module must be built for that one.
+PYTHON="${TETDEFORM_PYTHON:-/usr/bin/python3.11}"
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DPython_EXECUTABLE="$PYTHON" >/dev/null
+cmake --build build --parallel "$(nproc)"

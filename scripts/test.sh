@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# The test command: sets up and builds, then runs the native, Python and Blender suites.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+
+echo "== native tests (ctest) =="
+ctest --test-dir build --output-on-failure -j "$(nproc)"
+
+# libgomp busy-waits by default, which is 10-40x slower when another process holds a core
+# (docs/addon.md); Blender loads libgomp itself, so it is set before the interpreters start.
+export OMP_WAIT_POLICY="${OMP_WAIT_POLICY:-PASSIVE}"
+
+if compgen -G "tests/python/test_*.py" >/dev/null; then
+  echo "== Python API tests (pytest) =="
+  PYTHONPATH="$PWD/addon" /usr/bin/python3.11 -m pytest -q tests/python
+fi
+
+if compgen -G "tests/blender/test_*.py" >/dev/null; then
+  echo "== Blender tests (blender -b) =="
+  for t in tests/blender/test_*.py; do
+    echo "-- $t"
+    BLENDER_USER_SCRIPTS="$PWD/tests/blender/user_scripts" \
+      blender -b --factory-startup --python-exit-code 1 --python "$t" -- --repo "$PWD"
+  done
+fi
+echo "all test suites passed"

@@ -1,0 +1,6 @@
+find_package(GTest REQUIRED)
+file(GLOB TETDEFORM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/native/*.cpp)
+add_executable(tetdeform_tests ${TETDEFORM_TEST_SOURCES})
+target_link_libraries(tetdeform_tests PRIVATE tetdeform GTest::gtest GTest::gtest_main)
+include(GoogleTest)
+gtest_discover_tests(tetdeform_tests DISCOVERY_TIMEOUT 60)
