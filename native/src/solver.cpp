@@ -254,7 +254,7 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
       } else {
         dlambda = std::max(1e-12, dlambda * std::max(0.25, alpha));
       }
-      E_new = objective.energy(X);
+      if (alpha == 0.0) E_new = E;  // no step: X and its energy are unchanged
     }
     ++res.iterations;
     res.energy_history.push_back(E_new);
