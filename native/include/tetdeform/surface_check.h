@@ -1,0 +1,48 @@
+// Checks that a triangle surface can be tetrahedralized: closed, manifold, free of degenerate
+// faces, duplicate vertices and self-intersections. Also welds near-duplicate vertices.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "tetdeform/types.h"
+
+namespace tetdeform {
+
+// Counts of every problem found on a surface; all zero means TetGen can take it.
+struct SurfaceReport {
+  int vertices = 0;
+  int faces = 0;
+  int boundary_edges = 0;        // edges with one incident face
+  int nonmanifold_edges = 0;     // edges with three or more incident faces
+  int nonmanifold_vertices = 0;  // vertices whose incident faces form several fans
+  int degenerate_faces = 0;      // repeated indices or zero area
+  int duplicate_vertices = 0;    // vertices within the weld tolerance of an earlier vertex
+  int self_intersections = 0;    // pairs of faces without a shared vertex that intersect
+  int bad_indices = 0;           // face indices out of range
+  int nonfinite_vertices = 0;    // NaN or infinite coordinates
+  double weld_tolerance = 0;     // the distance duplicates were counted within
+
+  // True when every edge has exactly two faces and every vertex a single fan.
+  bool closedManifold() const;
+  // True when no problem was found.
+  bool ok() const;
+  // One user-facing sentence naming every problem found, or "surface is ok".
+  std::string message() const;
+};
+
+// Report on surface V (#V by 3), F (#F by 3). Vertices closer than weld_tolerance count as
+// duplicates (exactly equal ones always do). Self-intersections are tested only when asked.
+SurfaceReport checkSurface(const Points& V, const Triangles& F, double weld_tolerance = 0,
+                           bool check_self_intersections = true);
+
+// A surface with near-duplicate vertices merged.
+struct Welded {
+  Points V;              // #W by 3 kept vertices, in order of first occurrence
+  Triangles F;           // #G by 3 faces reindexed; faces that collapsed are dropped
+  std::vector<int> map;  // #V input vertex -> welded vertex
+};
+
+// Merges vertices of V (#V by 3) within tolerance of each other and reindexes F (#F by 3).
+Welded weldVertices(const Points& V, const Triangles& F, double tolerance);
+
+}  // namespace tetdeform
