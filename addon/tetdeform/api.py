@@ -1,0 +1,473 @@
+"""Plain-Python API of tetdeform: numpy in, numpy out, no bpy.
+
+    import numpy as np, tetdeform as td
+    mesh = td.tetrahedralize(V, F)                       # or td.cage(V, F) for open meshes
+    result = td.deform(mesh, anchors=bottom, handles=top, targets=top_positions)
+    result.positions, result.stats["volume_ratio"]
+
+Every function checks its input here, in Python, and raises ValueError naming the problem before
+anything reaches the native solver (shapes, dtypes, index ranges, finite values, anchors that
+are also handles). Index arrays are int32 and positions float64 C-contiguous arrays on the native
+side, so converted arrays are handed over without a further copy.
+"""
+import sys
+
+import numpy as np
+
+try:
+    from . import _native
+except ImportError as error:  # the module is built per Python version: say which one is needed
+    raise ImportError(
+        f"tetdeform: cannot load the native module _native ({error}). It must be built for this "
+        f"Python ({sys.version.split()[0]}, {sys.executable}): TETDEFORM_PYTHON=<this python> "
+        "bash scripts/setup.sh") from error
+
+__all__ = ["TetMesh", "Embedding", "Deformation", "DeformResult", "CancelToken", "METRICS",
+           "tetrahedralize", "cage", "embed", "deform", "metrics", "check_surface", "bar",
+           "boundary_faces", "vertex_distortion"]
+
+METRICS = tuple(_native.metric_names())  # "lsd", "imr", "arap", "stretch"
+CancelToken = _native.CancelToken
+# Solver statuses whose positions are a usable deformation.
+_USABLE = ("converged", "iteration_limit", "time_limit")
+_OPTION_NAMES = tuple(name for name in dir(_native.SolverOptions()) if not name.startswith("_"))
+
+
+# --- input checks -------------------------------------------------------------------------
+
+def _points(a, name, rows=None):
+    """a as a C-contiguous float64 (n, 3) array of finite values."""
+    try:
+        p = np.ascontiguousarray(a, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{name} must be an (n, 3) array of numbers: {error}") from None
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"{name} must have shape (n, 3), got {p.shape}")
+    if rows is not None and p.shape[0] != rows:
+        raise ValueError(f"{name} must have {rows} rows, got {p.shape[0]}")
+    bad = ~np.isfinite(p).all(axis=1)
+    if bad.any():
+        raise ValueError(f"{name} has {int(bad.sum())} non-finite rows "
+                         f"(first: row {int(np.argmax(bad))})")
+    return p
+
+
+def _integers(a, name):
+    """a as an int32 array, refusing floats with a fractional part and booleans."""
+    arr = np.asarray(a)
+    if arr.size == 0:
+        return np.zeros(arr.shape, dtype=np.int32)
+    integral, floating = np.issubdtype(arr.dtype, np.integer), np.issubdtype(arr.dtype, np.floating)
+    if arr.dtype == bool or not (integral or floating):
+        raise ValueError(f"{name} must hold integer indices, got dtype {arr.dtype}")
+    if floating and not (np.isfinite(arr).all() and (arr == np.round(arr)).all()):
+        raise ValueError(f"{name} must hold integer indices, got non-integral values")
+    if arr.min() < np.iinfo(np.int32).min or arr.max() > np.iinfo(np.int32).max:
+        raise ValueError(f"{name} has indices beyond the int32 range")  # the cast would wrap them
+    return np.ascontiguousarray(arr, dtype=np.int32)
+
+
+def _index_table(a, name, columns, count):
+    """a as an int32 (m, columns) table of indices into `count` vertices."""
+    t = _integers(a, name)
+    if t.ndim != 2 or t.shape[1] != columns:
+        raise ValueError(f"{name} must have shape (m, {columns}), got {t.shape}")
+    _in_range(t, name, count)
+    return t
+
+
+def _in_range(idx, name, count):
+    if idx.size and (idx.min() < 0 or idx.max() >= count):
+        bad = idx[(idx < 0) | (idx >= count)].ravel()[0]
+        raise ValueError(f"{name} has index {int(bad)} outside 0..{count - 1}")
+
+
+def _vertex_set(a, name, count):
+    """a as a 1-D int32 array of distinct indices into `count` points."""
+    idx = _integers(np.ravel(a) if np.ndim(a) == 0 else a, name)
+    if idx.ndim != 1:
+        raise ValueError(f"{name} must be a 1-D list of vertex indices, got shape {idx.shape}")
+    _in_range(idx, name, count)
+    unique, counts = np.unique(idx, return_counts=True)
+    if (counts > 1).any():
+        raise ValueError(f"{name} lists vertex {int(unique[counts > 1][0])} more than once")
+    return idx
+
+
+def _transform(a, name):
+    """a as a finite affine 4x4 matrix (last row 0 0 0 1)."""
+    m = np.ascontiguousarray(a, dtype=np.float64)
+    if m.shape != (4, 4) or not np.isfinite(m).all():
+        raise ValueError(f"{name} must be a finite 4x4 matrix")
+    if not np.allclose(m[3], (0.0, 0.0, 0.0, 1.0)):
+        raise ValueError(f"{name} must be affine: its last row must be 0 0 0 1, "
+                         f"got {m[3].tolist()}")
+    if abs(np.linalg.det(m[:3, :3])) < 1e-12:
+        raise ValueError(f"{name} is singular: it would flatten the handle")
+    return m
+
+
+def _metric(name):
+    if name not in METRICS:
+        raise ValueError(f"unknown metric {name!r}: choose one of {', '.join(METRICS)}")
+    return name
+
+
+def _surface(V, F):
+    V = _points(V, "V")
+    return V, _index_table(F, "F", 3, len(V))
+
+
+# --- meshes -------------------------------------------------------------------------------
+
+class TetMesh:
+    """A tetrahedral mesh: rest vertices (#V, 3) and tets (#T, 4), validated and positively
+    oriented (negatively oriented tets are reordered, see flipped_count).
+
+    num_surface_vertices: how many leading vertices are the vertices of the surface the mesh was
+    made from (all of them for a plain mesh, 0 for a cage)."""
+
+    def __init__(self, V, T, num_surface_vertices=None):
+        V = _points(V, "V")
+        T = _index_table(T, "T", 4, len(V))
+        if len(T) == 0:
+            raise ValueError("T has no tets")
+        ordered = np.sort(T, axis=1)
+        repeated = (ordered[:, 1:] == ordered[:, :-1]).any(axis=1)
+        if repeated.any():
+            t = int(np.argmax(repeated))
+            raise ValueError(f"tet {t} repeats a vertex: {T[t].tolist()}")
+        self._native = _native.TetMesh(V, T)
+        self.num_surface_vertices = (len(V) if num_surface_vertices is None
+                                     else int(num_surface_vertices))
+
+    @classmethod
+    def _from_native_tuple(cls, built):
+        vertices, tets, num_surface = built
+        return cls(vertices, tets, num_surface)
+
+    vertices = property(lambda self: self._native.rest, doc="(#V, 3) rest positions (read-only)")
+    tets = property(lambda self: self._native.tets, doc="(#T, 4) vertex indices (read-only)")
+    num_vertices = property(lambda self: self._native.num_vertices)
+    num_tets = property(lambda self: self._native.num_tets)
+    volume = property(lambda self: self._native.total_rest_volume, doc="total rest volume")
+    tet_volumes = property(lambda self: self._native.rest_volumes, doc="(#T,) rest volumes")
+    flipped_count = property(lambda self: self._native.flipped_count)
+
+    def __repr__(self):
+        return f"TetMesh({self.num_vertices} vertices, {self.num_tets} tets)"
+
+
+def check_surface(V, F, check_self_intersections=True):
+    """The native surface report: .ok, .closed_manifold, .message, and a count per problem."""
+    V, F = _surface(V, F)
+    return _native.check_surface(V, F, 0.0, bool(check_self_intersections))
+
+
+def tetrahedralize(V, F, quality=2.0, max_volume=0.0, max_relative_volume=0.0):
+    """Tets filling the closed manifold triangle surface V (#V, 3), F (#F, 3) with TetGen.
+
+    quality bounds the radius-edge ratio (0: no refinement); max_volume bounds tet volumes
+    (absolute), max_relative_volume as a fraction of the bounding box (0: no bound). No Steiner
+    points are put on the surface, so vertex i of the result is vertex i of V."""
+    V, F = _surface(V, F)
+    if quality < 0 or max_volume < 0 or max_relative_volume < 0:
+        raise ValueError("quality, max_volume and max_relative_volume must be >= 0")
+    try:
+        built = _native.tetrahedralize(V, F, float(quality), float(max_volume),
+                                       float(max_relative_volume))
+    except ValueError as error:
+        hint = "Open or non-manifold meshes need a cage: use cage(V, F)."
+        raise ValueError(f"{error} {hint}") from None
+    return TetMesh._from_native_tuple(built)
+
+
+def cage(V, F=None, kind="voxel", resolution=None, margin=1, padding=0.05, quality=2.0,
+         max_volume=0.0, max_relative_volume=0.0):
+    """A tet cage to deform instead of a mesh TetGen cannot take; embed() the mesh into it.
+
+    kind "voxel": the voxels surface V, F touches and encloses, `resolution` (16) voxels along
+    the longest side, dilated by `margin`; "box": a grid of `resolution` (4) cells over the
+    bounding box of V grown by `padding`; "user": V, F is the user's own closed cage surface,
+    tetrahedralized with quality, max_volume and max_relative_volume as in tetrahedralize()."""
+    if kind == "box":
+        return TetMesh._from_native_tuple(
+            _native.box_cage(_points(V, "V"), int(resolution or 4), float(padding)))
+    if F is None:
+        raise ValueError(f"a {kind!r} cage needs the faces F")
+    V, F = _surface(V, F)
+    if kind == "voxel":
+        resolution = int(resolution or 16)
+        if resolution < 1 or margin < 0:
+            raise ValueError("resolution must be >= 1 and margin >= 0")
+        return TetMesh._from_native_tuple(_native.voxel_cage(V, F, resolution, int(margin)))
+    if kind == "user":
+        try:
+            built = _native.user_cage(V, F, float(quality), float(max_volume),
+                                      float(max_relative_volume))
+        except ValueError as error:
+            raise ValueError(f"the user cage must be a closed manifold surface: {error}") from None
+        return TetMesh._from_native_tuple(built)
+    raise ValueError(f"unknown cage kind {kind!r}: choose voxel, box or user")
+
+
+def bar(cells=(4, 4, 16), size=(1.0, 1.0, 4.0), tets_per_cell=6):
+    """The procedural bar [0,sx]x[0,sy]x[0,sz] of nx*ny*nz cubes split into tets."""
+    nx, ny, nz = (int(c) for c in cells)
+    if min(nx, ny, nz) < 1 or min(size) <= 0 or tets_per_cell not in (5, 6):
+        raise ValueError("cells must be >= 1, size > 0 and tets_per_cell 5 or 6")
+    made = _native.make_bar(nx, ny, nz, *map(float, size), tets_per_cell)
+    return TetMesh(made.rest, made.tets)
+
+
+def boundary_faces(T):
+    """The triangles (m, 3) used by exactly one of the positively oriented tets T, facing out."""
+    T = np.asarray(T)
+    # Faces opposite vertex 0, 1, 2, 3, each ordered so its normal points away from that vertex.
+    faces = np.concatenate([T[:, [1, 2, 3]], T[:, [0, 3, 2]], T[:, [0, 1, 3]], T[:, [0, 2, 1]]])
+    _, first, counts = np.unique(np.sort(faces, axis=1), axis=0, return_index=True,
+                                 return_counts=True)
+    return faces[np.sort(first[counts == 1])].astype(np.int32)
+
+
+# --- embedding ----------------------------------------------------------------------------
+
+class Embedding:
+    """Points (#P) as barycentric combinations of cage tet vertices:
+    P = sum_j bary_j X[vertices_j]."""
+
+    def __init__(self, native_embedding, num_cage_vertices):
+        self._native = native_embedding
+        self.num_cage_vertices = num_cage_vertices
+
+    @classmethod
+    def from_arrays(cls, cage, tet, bary, vertices, outside=0):
+        """An embedding rebuilt from its stored arrays, checked against the cage."""
+        tet = _integers(tet, "tet")
+        bary = np.ascontiguousarray(bary, dtype=np.float64)
+        vertices = _index_table(vertices, "vertices", 4, cage.num_vertices)
+        if bary.shape != vertices.shape or tet.shape != (len(bary),) or not np.isfinite(bary).all():
+            raise ValueError("embedding arrays do not match: tet (P,), bary and vertices (P, 4)")
+        _in_range(tet, "tet", cage.num_tets)
+        return cls(_native.Embedding(tet, bary, vertices, int(outside)), cage.num_vertices)
+
+    tet = property(lambda self: self._native.tet, doc="(#P,) containing (or nearest) tet")
+    bary = property(lambda self: self._native.bary, doc="(#P, 4) barycentric coordinates")
+    vertices = property(lambda self: self._native.vertices, doc="(#P, 4) cage vertices weighed")
+    outside = property(lambda self: self._native.outside, doc="points in no tet (extrapolated)")
+    num_points = property(lambda self: self._native.num_points)
+
+    def apply(self, cage_positions, out=None):
+        """Positions (#P, 3) of the points in deformed cage positions (#C, 3); written into
+        `out` (a writable C-contiguous float64 (#P, 3) array, reused across calls) if given."""
+        X = _points(cage_positions, "cage_positions", self.num_cage_vertices)
+        if out is None:
+            return _native.apply_embedding(self._native, X)
+        if not (isinstance(out, np.ndarray) and out.dtype == np.float64 and out.flags.c_contiguous
+                and out.flags.writeable and out.shape == (self.num_points, 3)):
+            raise ValueError(f"out must be a writable C-contiguous float64 array of shape "
+                             f"({self.num_points}, 3)")
+        _native.apply_embedding_into(self._native, X, out)
+        return out
+
+    def points(self, indices):
+        """The points `indices` as weighted vertices: (vertices (k, 4), weights (k, 4))."""
+        return _native.embedded_points(self._native, np.ascontiguousarray(indices, dtype=np.int32))
+
+
+def embed(cage, points):
+    """Embeds points (#P, 3) in the cage (a TetMesh)."""
+    if not isinstance(cage, TetMesh):
+        raise ValueError(f"cage must be a TetMesh, got {type(cage).__name__}")
+    P = _points(points, "points")
+    return Embedding(_native.embed(cage.vertices, cage.tets, P), cage.num_vertices)
+
+
+# --- deformation --------------------------------------------------------------------------
+
+class DeformResult:
+    """positions: (#V, 3) mesh (or cage) positions, the start positions unless ok; points: the
+    positions of the points the anchors and handles index (the embedded points under an
+    embedding, else = positions); stats: the solver's figures and the quality of positions
+    (handle_error is that of the solver's last iterate); tet_energy: (#T,) per-tet Psi(J)."""
+
+    def __init__(self, positions, points, stats, tet_energy, energy_history):
+        self.positions = positions
+        self.points = points
+        self.stats = stats
+        self.tet_energy = tet_energy
+        self.energy_history = energy_history
+
+    @property
+    def ok(self):
+        """True when positions are a deformation that reached the targets: not cancelled, not
+        unreachable, and not stopped by a limit before the handles got there."""
+        return self.stats["status"] in _USABLE and self.stats["targets_reached"]
+
+    def __repr__(self):
+        s = self.stats
+        return (f"DeformResult({s['status']}, {s['iterations']} iterations, volume ratio "
+                f"{s['volume_ratio']:.4f}, {s['inverted']} inverted)")
+
+
+class Deformation:
+    """One deformation problem, checked and ready to solve (possibly on another thread).
+
+    anchors: indices of points that stay put. handles: one index array, or a list of them.
+    targets: per handle group an (k, 3) array of final positions or a 4x4 affine transform of
+    the rest positions (the path then interpolates the transform, so large rotations work).
+    With an embedding, the indices are those of the embedded points and the cage is deformed
+    (free-form deformation). handle_names label the groups in error messages."""
+
+    def __init__(self, mesh, anchors, handles, targets, metric="lsd", embedding=None, start=None,
+                 handle_names=None, **options):
+        if not isinstance(mesh, TetMesh):
+            raise ValueError(f"mesh must be a TetMesh, got {type(mesh).__name__}")
+        if embedding is not None and embedding.num_cage_vertices != mesh.num_vertices:
+            raise ValueError("the embedding was made for another cage")
+        self.mesh, self.embedding, self.metric = mesh, embedding, _metric(metric)
+        self.start = mesh.vertices if start is None else _points(start, "start", mesh.num_vertices)
+        self.options = _solver_options(options)
+        count = embedding.num_points if embedding is not None else mesh.num_vertices
+        groups, targets = _handle_groups(handles, targets)
+        names = (list(handle_names) if handle_names is not None
+                 else [f"handle {i}" for i in range(len(groups))])
+        if len(names) != len(groups):
+            raise ValueError(f"{len(groups)} handle groups but {len(names)} handle names")
+        anchors = _vertex_set([] if anchors is None else anchors, "anchors", count)
+        groups = [_vertex_set(g, names[i], count) for i, g in enumerate(groups)]
+        _check_disjoint(anchors, groups, names)
+        self.constraints = _native.Constraints()
+        self._add_anchors(anchors)
+        for name, group, target in zip(names, groups, targets):
+            self._add_handle(name, group, target)
+
+    def _start_points(self):
+        return self.embedding.apply(self.start) if self.embedding is not None else self.start
+
+    def _add_anchors(self, anchors):
+        if len(anchors) == 0:
+            return
+        if self.embedding is None:
+            self.constraints.add_anchors(anchors, self.start)
+        else:
+            self.constraints.add_points(*self.embedding.points(anchors),
+                                        self._start_points()[anchors])
+
+    def _add_handle(self, name, group, target):
+        target = np.asarray(target, dtype=np.float64)
+        if target.shape == (4, 4):  # positions always have 3 columns, so this is a transform
+            to = _transform(target, f"the transform of {name}")
+            if self.embedding is None:
+                self.constraints.add_handle_transform(group, to)
+            else:
+                self.constraints.add_points_transform(*self.embedding.points(group), to)
+            return
+        positions = _points(target, f"the targets of {name}", len(group))
+        if self.embedding is None:
+            self.constraints.add_handle(group, positions)
+        else:
+            self.constraints.add_points(*self.embedding.points(group), positions)
+
+    def solve(self, progress=None, cancel=None):
+        """Runs the solver (the GIL is released meanwhile). progress(iteration, energy) may
+        return False to stop; cancel is a CancelToken another thread may set."""
+        r = _native.solve(self.mesh._native, self.constraints, self.start, self.metric,
+                          self.options, progress, cancel)
+        if r["status"] == "invalid_input":
+            raise ValueError(r["message"])
+        # The solver counts the iterations it took to carry the handles all the way (0: never).
+        reached = r["reach_iterations"] > 0
+        # A shape short of the targets is never handed out as if it were the deformation.
+        positions = r["positions"] if reached and r["status"] in _USABLE else self.start
+        quality = metrics(self.mesh, positions, self.metric)
+        stats = {key: r[key] for key in ("status", "message", "iterations", "seconds", "energy",
+                                         "handle_error", "reach_iterations", "cg_iterations",
+                                         "linear_solver")}
+        stats.update({key: quality[key] for key in ("volume_ratio", "stretch", "min_det",
+                                                    "max_det", "inverted", "max_energy")})
+        stats["targets_reached"] = reached
+        points = self.embedding.apply(positions) if self.embedding is not None else positions
+        return DeformResult(positions, points, stats, quality["tet_energy"], r["energy_history"])
+
+
+def _handle_groups(handles, targets):
+    """(list of index arrays, list of targets): one group unless handles is a list of arrays."""
+    if handles is None:
+        raise ValueError("no handles: give the indices of the points to move")
+    several = (isinstance(handles, (list, tuple)) and len(handles) > 0
+               and all(np.ndim(h) == 1 for h in handles))
+    if not several:
+        return [handles], [targets]
+    if not isinstance(targets, (list, tuple)) or len(targets) != len(handles):
+        raise ValueError(f"{len(handles)} handle groups need a list of {len(handles)} targets")
+    return list(handles), list(targets)
+
+
+def _check_disjoint(anchors, groups, names):
+    """A point cannot be held by the anchors and moved by a handle, or moved by two handles."""
+    sets = [("the anchors", anchors)] + list(zip(names, groups))
+    for i, (name_a, a) in enumerate(sets):
+        if len(a) == 0 and i > 0:
+            raise ValueError(f"{name_a} has no vertices")
+        for name_b, b in sets[i + 1:]:
+            both = np.intersect1d(a, b)
+            if len(both):
+                raise ValueError(f"{len(both)} vertices are in both {name_a} and {name_b} "
+                                 f"(e.g. vertex {int(both[0])}): a vertex cannot be held and moved "
+                                 "at once, remove it from one of them")
+
+
+def _solver_options(options):
+    native = _native.SolverOptions()
+    for name, value in options.items():
+        if name not in _OPTION_NAMES:
+            raise ValueError(f"unknown solver option {name!r}; known: {', '.join(_OPTION_NAMES)}")
+        try:
+            setattr(native, name, value)
+        except TypeError:
+            raise ValueError(f"solver option {name}={value!r} has the wrong type") from None
+    if native.max_iterations < 1 or not 0 < native.flip_safety <= 1:
+        raise ValueError("max_iterations must be >= 1 and 0 < flip_safety <= 1")
+    return native
+
+
+def deform(mesh, anchors, handles, targets, metric="lsd", *, embedding=None, start=None,
+           progress=None, cancel=None, **options):
+    """Deforms mesh so that the anchors stay and the handles reach their targets, minimising
+    the distortion `metric` ("lsd" the paper's least scaling distortion, "imr", "arap",
+    "stretch") without inverting any tet. See Deformation for the arguments; options are
+    SolverOptions fields (mode="newton"|"paper", max_iterations, gradient_tolerance, ...).
+    Returns a DeformResult; check result.ok or result.stats["status"]."""
+    problem = Deformation(mesh, anchors, handles, targets, metric, embedding=embedding,
+                          start=start, **options)
+    return problem.solve(progress=progress, cancel=cancel)
+
+
+def metrics(mesh, positions, metric="lsd"):
+    """Quality of positions (#V, 3): volume_ratio, stretch, min_det, max_det, inverted, energy,
+    max_energy and tet_energy (#T,) of the metric."""
+    if not isinstance(mesh, TetMesh):
+        raise ValueError(f"mesh must be a TetMesh, got {type(mesh).__name__}")
+    X = _points(positions, "positions", mesh.num_vertices)
+    return _native.compute_metrics(mesh._native, X, _metric(metric))
+
+
+def vertex_distortion(mesh, tet_energy, metric="lsd", embedding=None):
+    """Per-point distortion >= 0: the excess of Psi over its rest value Psi(I), averaged over a
+    vertex's tets by volume, or that of the containing tet for embedded points. Inverted tets
+    (infinite Psi) count as the worst finite value."""
+    energy = np.asarray(tet_energy, dtype=np.float64)
+    if energy.shape != (mesh.num_tets,):
+        raise ValueError(f"tet_energy must have {mesh.num_tets} values, got shape {energy.shape}")
+    excess = energy - _native.energy_value(_metric(metric), np.eye(3))
+    finite = np.isfinite(excess)
+    worst = excess[finite].max() if finite.any() else 1.0
+    excess = np.clip(np.where(finite, excess, worst), 0.0, None)
+    if embedding is not None:
+        return excess[embedding.tet]
+    weights = np.repeat(mesh.tet_volumes, 4)
+    tets = np.ravel(mesh.tets)
+    total = np.bincount(tets, weights * np.repeat(excess, 4), minlength=mesh.num_vertices)
+    volume = np.bincount(tets, weights, minlength=mesh.num_vertices)
+    return np.divide(total, volume, out=np.zeros_like(total), where=volume > 0)

@@ -1,0 +1,142 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Moving data between Blender and numpy: mesh arrays, vertex groups, shape keys, colors, and the
+bind stored with the object."""
+import numpy as np
+
+from . import api
+
+# The bind lives in an ID property on the object, so it is saved in the .blend file and goes
+# with the object when it is copied or appended. The leading underscore keeps it out of the
+# Custom Properties panel.
+BIND_KEY = "_tetdeform_bind"
+HEAT_MAP_ATTRIBUTE = "TetDeform Distortion"
+
+
+def is_mesh_object(obj):
+    """True for a mesh object: what every TetDeform panel and operator works on."""
+    return obj is not None and obj.type == 'MESH'
+
+
+def vertex_positions(mesh):
+    """(#V, 3) float64 rest positions (object space)."""
+    co = np.empty(len(mesh.vertices) * 3, dtype=np.float64)
+    mesh.vertices.foreach_get("co", co)
+    return co.reshape(-1, 3)
+
+
+def triangles(mesh):
+    """(#F, 3) int32 triangulation of the faces."""
+    mesh.calc_loop_triangles()
+    tris = np.empty(len(mesh.loop_triangles) * 3, dtype=np.int32)
+    mesh.loop_triangles.foreach_get("vertices", tris)
+    return tris.reshape(-1, 3)
+
+
+def object_surface(obj):
+    """Vertices and triangles of a mesh object in its own object space."""
+    return vertex_positions(obj.data), triangles(obj.data)
+
+
+def surface_in_space_of(obj, other):
+    """The surface of mesh object `other` in the object space of `obj`."""
+    V, F = object_surface(other)
+    m = np.array(obj.matrix_world.inverted() @ other.matrix_world)
+    return V @ m[:3, :3].T + m[:3, 3], F
+
+
+def vertex_group_members(obj, name):
+    """Indices (int32) of the vertices with a non-zero weight in group `name`."""
+    index = obj.vertex_groups[name].index
+    return np.fromiter((v.index for v in obj.data.vertices
+                        if any(g.group == index and g.weight > 0.0 for g in v.groups)),
+                       dtype=np.int32)
+
+
+def shape_key_positions(key_block):
+    co = np.empty(len(key_block.data) * 3, dtype=np.float64)
+    key_block.data.foreach_get("co", co)
+    return co.reshape(-1, 3)
+
+
+def write_shape_key(obj, name, positions):
+    """Writes positions into shape key `name` relative to Basis (made if missing), replacing the
+    key's previous content; the mesh data itself is left alone."""
+    if obj.data.shape_keys is None:
+        obj.shape_key_add(name="Basis", from_mix=False)
+    basis = obj.data.shape_keys.reference_key
+    key = obj.data.shape_keys.key_blocks.get(name) or obj.shape_key_add(name=name, from_mix=False)
+    key.relative_key = basis
+    key.data.foreach_set("co", np.ascontiguousarray(positions, dtype=np.float32).ravel())
+    key.value = 1.0
+    obj.data.update()
+    return key
+
+
+def write_heat_map(mesh, distortion):
+    """Per-vertex colors from distortion: 0 blue, green, red from the 99th percentile on (a few
+    extreme vertices would otherwise leave everything else blue)."""
+    top = float(np.percentile(distortion, 99)) if len(distortion) else 0.0
+    t = np.clip(distortion / top, 0, 1) if top > 0 else np.zeros_like(distortion)
+    rgba = np.stack([np.clip(2 * t - 1, 0, 1), 1 - np.abs(2 * t - 1), np.clip(1 - 2 * t, 0, 1),
+                     np.ones_like(t)], axis=1)
+    attribute = mesh.color_attributes.get(HEAT_MAP_ATTRIBUTE)
+    if attribute is None:
+        attribute = mesh.color_attributes.new(HEAT_MAP_ATTRIBUTE, 'FLOAT_COLOR', 'POINT')
+    attribute.data.foreach_set("color", rgba.astype(np.float32).ravel())
+    mesh.update()
+
+
+def store_bind(obj, kind, tet_mesh, embedding=None):
+    """Saves the tet mesh (and the object's embedding in a cage) on the object."""
+    bind = {"kind": kind,
+            "vertex_count": len(obj.data.vertices),
+            "vertices": tet_mesh.vertices.ravel().tolist(),
+            "tets": tet_mesh.tets.ravel().tolist(),
+            "num_surface_vertices": tet_mesh.num_surface_vertices}
+    if embedding is not None:
+        bind.update({"embed_tet": embedding.tet.tolist(),
+                     "embed_bary": embedding.bary.ravel().tolist(),
+                     "embed_vertices": embedding.vertices.ravel().tolist(),
+                     "embed_outside": embedding.outside})
+    obj[BIND_KEY] = bind
+
+
+def _array(prop, dtype, columns=None):
+    a = np.asarray(memoryview(prop)).astype(dtype, copy=False)  # ID arrays expose a buffer
+    return a.reshape(-1, columns) if columns else a
+
+
+def load_bind(obj):
+    """(kind, TetMesh, Embedding or None, vertex count at bind), or None when not bound."""
+    bind = obj.get(BIND_KEY)
+    if bind is None:
+        return None
+    mesh = api.TetMesh(_array(bind["vertices"], np.float64, 3), _array(bind["tets"], np.int32, 4),
+                       bind["num_surface_vertices"])
+    embedding = None
+    if "embed_tet" in bind:
+        embedding = api.Embedding.from_arrays(
+            mesh, _array(bind["embed_tet"], np.int32), _array(bind["embed_bary"], np.float64, 4),
+            _array(bind["embed_vertices"], np.int32, 4), bind["embed_outside"])
+    return bind["kind"], mesh, embedding, bind["vertex_count"]
+
+
+def is_bound(obj):
+    return BIND_KEY in obj
+
+
+def bind_summary(obj):
+    """(kind, #tets, vertex count at bind) of the stored bind, without rebuilding it."""
+    bind = obj[BIND_KEY]
+    return bind["kind"], len(bind["tets"]) // 4, bind["vertex_count"]
+
+
+def remove_bind(obj):
+    del obj[BIND_KEY]
+
+
+def handle_transform(obj, handle):
+    """The control's motion since bind as a 4x4 transform of the object's local space."""
+    to_world = obj.matrix_world
+    motion = handle.control.matrix_world @ handle.bind_matrix.inverted()
+    return np.array(to_world.inverted() @ motion @ to_world)

@@ -1,0 +1,110 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The settings stored on each object (Object.tetdeform): bind, anchors and handles, solver,
+and the figures of the last solve. The tet mesh itself is an ID property, see helpers.py."""
+import bpy
+from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty,
+                       FloatVectorProperty, IntProperty, PointerProperty, StringProperty)
+from bpy.types import PropertyGroup
+
+_IDENTITY = tuple(tuple(float(row == column) for column in range(4)) for row in range(4))
+
+
+def _control_changed(self, _context):
+    # Like the Hook modifier: the handle follows the control relative to where it is now.
+    if self.control is not None:
+        self.bind_matrix = self.control.matrix_world
+
+
+class TetDeformHandle(PropertyGroup):
+    """A handle: the vertices of a group follow a control object's transform."""
+    vertex_group: StringProperty(name="Vertex Group", description="Vertices this handle moves")
+    control: PointerProperty(
+        name="Control", type=bpy.types.Object, update=_control_changed,
+        description="Object (usually an Empty) whose motion since bind moves the handle vertices")
+    bind_matrix: FloatVectorProperty(
+        name="Bind Matrix", size=(4, 4), subtype='MATRIX', default=_IDENTITY,
+        description="World matrix of the control when it was bound")
+
+
+class TetDeformSettings(PropertyGroup):
+    # --- bind ---
+    bind_mode: EnumProperty(
+        name="Bind", default='TETRAHEDRALIZE',
+        items=(('TETRAHEDRALIZE', "Mesh", "Fill the closed mesh itself with tets (TetGen)"),
+               ('VOXEL_CAGE', "Voxel Cage", "Deform an automatic voxel cage around the mesh; "
+                "works for open and non-manifold meshes"),
+               ('CAGE_OBJECT', "Cage Object",
+                "Deform your own closed low-poly cage around the mesh")))
+    quality: FloatProperty(
+        name="Quality", default=2.0, min=1.0, soft_max=4.0,
+        description="Radius-edge ratio bound of the tets (lower: better shaped and more tets)")
+    max_volume: FloatProperty(
+        name="Max Volume", default=0.0, min=0.0, precision=4, step=0.1,
+        description="Largest tet volume as a fraction of the bounding box (0: no bound)")
+    cage_object: PointerProperty(
+        name="Cage", type=bpy.types.Object, poll=lambda self, ob: ob.type == 'MESH',
+        description="Closed mesh enclosing the object, deformed in its place")
+    cage_resolution: IntProperty(
+        name="Resolution", default=16, min=2, soft_max=64,
+        description="Voxels along the longest side of the object")
+
+    # --- anchors and handles ---
+    anchor_group: StringProperty(name="Anchors",
+                                 description="Vertex group of vertices that stay put")
+    handles: CollectionProperty(type=TetDeformHandle)
+    active_handle: IntProperty(name="Active Handle", default=0)
+    handle_shape_key: StringProperty(
+        name="Shape Key Handles",
+        description="Vertices moved in this shape key are handles kept where the key puts them")
+
+    # --- solve ---
+    metric: EnumProperty(
+        name="Metric", default='LSD',
+        items=(('LSD', "LSD",
+                "Least scaling distortion (Song & Liu): resists stretch, keeps volume"),
+               ('IMR', "IMR", "Inverse mean ratio (Mesquite): the paper's comparison"),
+               ('ARAP', "ARAP", "As-rigid-as-possible: ||J - R||^2")))
+    result_shape_key: StringProperty(
+        name="Result Key", default="TetDeform",
+        description="Shape key (relative to Basis) the result is written to; solving replaces it")
+    use_heat_map: BoolProperty(
+        name="Distortion Colors", default=False,
+        description="Also write the per-vertex distortion as the color attribute "
+                    "'TetDeform Distortion'")
+    solver_mode: EnumProperty(
+        name="Solver", default='newton',
+        items=(('newton', "Projected Newton",
+                "Newton with analytic positive semi-definite Hessians"),
+               ('paper', "Paper", "The paper's inexact Newton (conjugate gradients)")))
+    max_iterations: IntProperty(name="Max Iterations", default=200, min=1, soft_max=2000)
+    gradient_tolerance: FloatProperty(
+        name="Tolerance", default=1e-6, min=1e-12, max=1.0, precision=8, step=0.0001,
+        description="Stop when the gradient falls below this fraction of its first value")
+    time_limit: FloatProperty(name="Time Limit", default=0.0, min=0.0, unit='TIME_ABSOLUTE',
+                              description="Stop after this many seconds (0: no limit)")
+
+    # --- figures of the last solve, shown in the panel ---
+    has_stats: BoolProperty(default=False)
+    stat_status: StringProperty(name="Status")
+    stat_iterations: IntProperty(name="Iterations")
+    stat_seconds: FloatProperty(name="Time")
+    stat_volume_ratio: FloatProperty(name="Volume Ratio", precision=5)
+    stat_stretch: FloatProperty(name="Stretch", precision=5)
+    stat_min_det: FloatProperty(name="Min det J", precision=5)
+    stat_inverted: IntProperty(name="Inverted Tets")
+    stat_handle_error: FloatProperty(name="Handle Error", precision=7)
+
+
+_classes = (TetDeformHandle, TetDeformSettings)
+
+
+def register():
+    for cls in _classes:
+        bpy.utils.register_class(cls)
+    bpy.types.Object.tetdeform = PointerProperty(type=TetDeformSettings)
+
+
+def unregister():
+    del bpy.types.Object.tetdeform
+    for cls in reversed(_classes):
+        bpy.utils.unregister_class(cls)

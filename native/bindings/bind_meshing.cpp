@@ -1,0 +1,185 @@
+// Surface checks, TetGen tetrahedralization, cages and the embedding of points in a cage.
+#include "bindings.h"
+#include "tetdeform/cage.h"
+#include "tetdeform/embedding.h"
+#include "tetdeform/surface_check.h"
+#include "tetdeform/tetrahedralize.h"
+
+namespace tetdeform::python {
+
+namespace {
+
+py::tuple resultTuple(TetrahedralizeResult&& r) {
+  return py::make_tuple(std::move(r.vertices), std::move(r.tets), r.num_surface_vertices);
+}
+
+TetrahedralizeOptions tetgenOptions(double quality, double max_volume, double max_relative_volume,
+                                    bool preserve_surface, double weld_tolerance) {
+  TetrahedralizeOptions o;
+  o.quality = quality;
+  o.max_volume = max_volume;
+  o.max_relative_volume = max_relative_volume;
+  o.preserve_surface = preserve_surface;
+  o.weld_tolerance = weld_tolerance;
+  return o;
+}
+
+// TetGen's and the cage builders' shared signature: surface in, (vertices, tets, #surface) out.
+template <typename Build>
+py::tuple buildReleased(Build build) {
+  TetrahedralizeResult r;
+  {
+    py::gil_scoped_release release;
+    r = build();
+  }
+  return resultTuple(std::move(r));
+}
+
+void bindSurfaceCheck(py::module_& m) {
+  py::class_<SurfaceReport>(m, "SurfaceReport", "Problems found on a triangle surface.")
+      .def_readonly("vertices", &SurfaceReport::vertices)
+      .def_readonly("faces", &SurfaceReport::faces)
+      .def_readonly("boundary_edges", &SurfaceReport::boundary_edges)
+      .def_readonly("nonmanifold_edges", &SurfaceReport::nonmanifold_edges)
+      .def_readonly("nonmanifold_vertices", &SurfaceReport::nonmanifold_vertices)
+      .def_readonly("degenerate_faces", &SurfaceReport::degenerate_faces)
+      .def_readonly("duplicate_vertices", &SurfaceReport::duplicate_vertices)
+      .def_readonly("self_intersections", &SurfaceReport::self_intersections)
+      .def_readonly("bad_indices", &SurfaceReport::bad_indices)
+      .def_readonly("nonfinite_vertices", &SurfaceReport::nonfinite_vertices)
+      .def_property_readonly("closed_manifold", &SurfaceReport::closedManifold)
+      .def_property_readonly("ok", &SurfaceReport::ok)
+      .def_property_readonly("message", &SurfaceReport::message)
+      .def("__repr__",
+           [](const SurfaceReport& r) { return "<SurfaceReport: " + r.message() + ">"; });
+
+  m.def("check_surface", &checkSurface, py::arg("V"), py::arg("F"), py::arg("weld_tolerance") = 0.0,
+        py::arg("check_self_intersections") = true, py::call_guard<py::gil_scoped_release>(),
+        "Report on a triangle surface: open, non-manifold, degenerate, duplicate, intersecting.");
+  m.def(
+      "weld_vertices",
+      [](const Points& V, const Triangles& F, double tolerance) {
+        Welded w = weldVertices(V, F, tolerance);
+        return py::make_tuple(
+            std::move(w.V), std::move(w.F),
+            Eigen::VectorXi(Eigen::Map<const Eigen::VectorXi>(w.map.data(), w.map.size())));
+      },
+      py::arg("V"), py::arg("F"), py::arg("tolerance"),
+      "Merges vertices within tolerance: (V, F, map from input to welded vertex).");
+}
+
+void bindTetrahedralize(py::module_& m) {
+  m.def(
+      "tetrahedralize",
+      [](const Points& V, const Triangles& F, double quality, double max_volume,
+         double max_relative_volume, bool preserve_surface, double weld_tolerance) {
+        const TetrahedralizeOptions o = tetgenOptions(quality, max_volume, max_relative_volume,
+                                                      preserve_surface, weld_tolerance);
+        return buildReleased([&] { return tetrahedralize(V, F, o); });
+      },
+      py::arg("V"), py::arg("F"), py::arg("quality") = 2.0, py::arg("max_volume") = 0.0,
+      py::arg("max_relative_volume") = 0.0, py::arg("preserve_surface") = true,
+      py::arg("weld_tolerance") = 0.0,
+      "Tets filling a closed manifold surface: (vertices, tets, num_surface_vertices); the "
+      "first num_surface_vertices vertices are the input ones in order.");
+  m.def(
+      "user_cage",
+      [](const Points& V, const Triangles& F, double quality, double max_volume,
+         double max_relative_volume) {
+        // The cage's own vertices need not survive: Steiner points on its surface let TetGen
+        // meet the quality and volume bounds even for a low-poly cage.
+        const TetrahedralizeOptions o =
+            tetgenOptions(quality, max_volume, max_relative_volume, false, 0.0);
+        return buildReleased([&] { return userCage(V, F, o); });
+      },
+      py::arg("V"), py::arg("F"), py::arg("quality") = 2.0, py::arg("max_volume") = 0.0,
+      py::arg("max_relative_volume") = 0.0, "The user's closed cage surface, tetrahedralized.");
+  m.def(
+      "voxel_cage",
+      [](const Points& V, const Triangles& F, int resolution, int margin) {
+        VoxelCageOptions o;
+        o.resolution = resolution;
+        o.margin = margin;
+        return buildReleased([&] { return voxelCage(V, F, o); });
+      },
+      py::arg("V"), py::arg("F"), py::arg("resolution") = 16, py::arg("margin") = 1,
+      "Tets of the voxels a surface touches and encloses, dilated by margin voxels.");
+  m.def(
+      "box_cage",
+      [](const Points& V, int resolution, double padding) {
+        return buildReleased([&] { return boxCage(V, resolution, padding); });
+      },
+      py::arg("V"), py::arg("resolution") = 4, py::arg("padding") = 0.05,
+      "A tet grid over the padded bounding box of V.");
+}
+
+void bindEmbedding(py::module_& m) {
+  py::class_<Embedding>(m, "Embedding",
+                        "Points as barycentric combinations of the vertices of cage tets.")
+      // Rebuilt from its arrays, e.g. after they were stored in a .blend file.
+      .def(py::init(
+               [](const IndexArray& tet, const Weights& bary, const Tets& vertices, int outside) {
+                 Embedding e;
+                 e.tet = toIndices(tet, "tet");
+                 if (bary.rows() != vertices.rows() ||
+                     bary.rows() != static_cast<Eigen::Index>(e.tet.size())) {
+                   throw std::invalid_argument("embedding arrays differ in length");
+                 }
+                 e.bary = bary;
+                 e.vertices = vertices;
+                 e.outside = outside;
+                 return e;
+               }),
+           py::arg("tet"), py::arg("bary"), py::arg("vertices"), py::arg("outside") = 0)
+      .def_property_readonly(
+          "tet",
+          [](const Embedding& e) {
+            return Eigen::VectorXi(Eigen::Map<const Eigen::VectorXi>(e.tet.data(), e.tet.size()));
+          })
+      .def_property_readonly(
+          "bary", [](const Embedding& e) -> const Weights& { return e.bary; },
+          py::return_value_policy::reference_internal)
+      .def_property_readonly(
+          "vertices", [](const Embedding& e) -> const Tets& { return e.vertices; },
+          py::return_value_policy::reference_internal)
+      .def_readonly("outside", &Embedding::outside)
+      .def_property_readonly("num_points", [](const Embedding& e) { return e.tet.size(); });
+
+  m.def("embed", &embed, py::arg("cage_vertices"), py::arg("cage_tets"), py::arg("points"),
+        py::call_guard<py::gil_scoped_release>(), "Locates points in the cage tets.");
+  m.def(
+      "apply_embedding",
+      [](const Embedding& e, const Points& cageX) {
+        py::gil_scoped_release release;
+        return applyEmbedding(e, cageX);
+      },
+      py::arg("embedding"), py::arg("cage_positions"),
+      "Positions of the embedded points in deformed cage positions.");
+  // A writable C-contiguous float64 (#P, 3) array is filled in place (pybind11 refuses any
+  // other, rather than writing into a temporary copy).
+  m.def(
+      "apply_embedding_into",
+      [](const Embedding& e, const Points& cageX, Eigen::Ref<Points> out) {
+        py::gil_scoped_release release;
+        applyEmbedding(e, cageX, out);
+      },
+      py::arg("embedding"), py::arg("cage_positions"), py::arg("out").noconvert(),
+      "The same written into out, a caller's (#P, 3) buffer.");
+  m.def(
+      "embedded_points",
+      [](const Embedding& e, const IndexArray& indices) {
+        return fromMeshPoints(embeddedPoints(e, toIndices(indices, "indices")));
+      },
+      py::arg("embedding"), py::arg("indices"),
+      "The embedded points with the given indices as (vertices (k, 4), weights (k, 4)).");
+}
+
+}  // namespace
+
+void bindMeshing(py::module_& m) {
+  bindSurfaceCheck(m);
+  bindTetrahedralize(m);
+  bindEmbedding(m);
+}
+
+}  // namespace tetdeform::python

@@ -1,0 +1,196 @@
+// Constraints, solver options, the cancel token and solve() with the GIL released.
+#include <atomic>
+#include <memory>
+
+#include "bindings.h"
+#include "tetdeform/metrics.h"
+#include "tetdeform/solver.h"
+
+namespace tetdeform::python {
+
+namespace {
+
+// A flag another Python thread sets to stop a running solve (the solver polls it each iteration).
+struct CancelToken {
+  std::atomic<bool> flag{false};
+};
+
+const char* linearSolverName(LinearSolver s) {
+  switch (s) {
+    case LinearSolver::Cholesky:
+      return "cholesky";
+    case LinearSolver::CG:
+      return "cg";
+    case LinearSolver::Auto:
+      break;
+  }
+  return "auto";
+}
+
+LinearSolver linearSolverFromName(const std::string& name) {
+  for (LinearSolver s : {LinearSolver::Auto, LinearSolver::Cholesky, LinearSolver::CG}) {
+    if (name == linearSolverName(s)) return s;
+  }
+  throw std::invalid_argument("unknown linear solver '" + name + "' (auto, cholesky, cg)");
+}
+
+const char* modeName(SolverMode m) { return m == SolverMode::Paper ? "paper" : "newton"; }
+
+// Runs the Python progress callback from the solving thread. A Python exception in the callback
+// stops the solve and is raised again once the solver has returned.
+class ProgressBridge {
+ public:
+  explicit ProgressBridge(py::object callback) : callback_(std::move(callback)) {}
+
+  bool operator()(int iteration, double energy) {
+    py::gil_scoped_acquire gil;
+    try {
+      py::object keep_going = callback_(iteration, energy);
+      return keep_going.is_none() || keep_going.cast<bool>();
+    } catch (py::error_already_set& e) {
+      error_ = std::make_unique<py::error_already_set>(std::move(e));
+      return false;
+    }
+  }
+
+  void rethrow() {
+    if (error_) throw std::move(*error_);
+  }
+
+ private:
+  py::object callback_;
+  std::unique_ptr<py::error_already_set> error_;
+};
+
+py::dict resultDict(SolveResult&& r) {
+  py::dict d;
+  d["positions"] = std::move(r.positions);
+  d["status"] = statusName(r.status);
+  d["message"] = r.message;
+  d["iterations"] = r.iterations;
+  d["cg_iterations"] = r.cg_iterations;
+  d["reach_iterations"] = r.reach_iterations;
+  d["energy"] = r.energy;
+  d["handle_error"] = r.handle_error;
+  d["energy_history"] = Eigen::VectorXd(
+      Eigen::Map<const Eigen::VectorXd>(r.energy_history.data(), r.energy_history.size()));
+  d["element_seconds"] = r.element_seconds;
+  d["solve_seconds"] = r.solve_seconds;
+  d["seconds"] = r.total_seconds;
+  d["linear_solver"] = r.linear_solver;
+  return d;
+}
+
+void bindConstraints(py::module_& m) {
+  py::class_<Constraints>(m, "Constraints",
+                          "Point groups that must reach their targets: anchors, handles, points.")
+      .def(py::init<>())
+      .def(
+          "add_anchors",
+          [](Constraints& c, const IndexArray& vertices, const Points& start) {
+            c.addAnchors(toIndices(vertices, "anchors"), start);
+          },
+          py::arg("vertices"), py::arg("start"), "Vertices kept where they are in start.")
+      .def(
+          "add_handle",
+          [](Constraints& c, const IndexArray& vertices, const Points& targets) {
+            c.addHandle(toIndices(vertices, "handle"), targets);
+          },
+          py::arg("vertices"), py::arg("targets"), "Vertices moved to targets (#vertices, 3).")
+      .def(
+          "add_handle_transform",
+          [](Constraints& c, const IndexArray& vertices, const Mat4& to, const Mat4& from) {
+            c.addHandleTransform(toIndices(vertices, "handle"), to, from);
+          },
+          py::arg("vertices"), py::arg("to"), py::arg("from_") = Mat4::Identity(),
+          "Vertices moved by the affine transform `to` of their rest positions.")
+      .def(
+          "add_points",
+          [](Constraints& c, const Eigen::Ref<const Tets>& vertices,
+             const Eigen::Ref<const Weights>& weights,
+             const Points& targets) { c.addPoints(toMeshPoints(vertices, weights), targets); },
+          py::arg("vertices"), py::arg("weights"), py::arg("targets"),
+          "Points given as weighted sums of (#P, 4) vertices, moved to targets (#P, 3).")
+      .def(
+          "add_points_transform",
+          [](Constraints& c, const Eigen::Ref<const Tets>& vertices,
+             const Eigen::Ref<const Weights>& weights, const Mat4& to, const Mat4& from) {
+            PointGroup group;
+            group.points = toMeshPoints(vertices, weights);
+            group.use_transform = true;
+            group.to = to;
+            group.from = from;
+            c.groups.push_back(std::move(group));
+          },
+          py::arg("vertices"), py::arg("weights"), py::arg("to"),
+          py::arg("from_") = Mat4::Identity(),
+          "Weighted points moved by an affine transform of their rest positions.")
+      .def_property_readonly("num_points", &Constraints::numPoints)
+      .def_property_readonly("num_groups", [](const Constraints& c) { return c.groups.size(); })
+      .def("handle_error", &handleError, py::arg("positions"), py::arg("rest"),
+           "Largest distance of a constrained point from its final target.");
+}
+
+void bindOptions(py::module_& m) {
+  py::class_<SolverOptions>(m, "SolverOptions", "Settings of solve(); see solver.h.")
+      .def(py::init<>())
+      .def_property(
+          "mode", [](const SolverOptions& o) { return modeName(o.mode); },
+          [](SolverOptions& o, const std::string& name) { o.mode = solverModeFromName(name); })
+      .def_property(
+          "linear", [](const SolverOptions& o) { return linearSolverName(o.linear); },
+          [](SolverOptions& o, const std::string& name) { o.linear = linearSolverFromName(name); })
+      .def_readwrite("cg_threshold", &SolverOptions::cg_threshold)
+      .def_readwrite("max_iterations", &SolverOptions::max_iterations)
+      .def_readwrite("gradient_tolerance", &SolverOptions::gradient_tolerance)
+      .def_readwrite("energy_tolerance", &SolverOptions::energy_tolerance)
+      .def_readwrite("cg_tolerance", &SolverOptions::cg_tolerance)
+      .def_readwrite("cg_max_iterations", &SolverOptions::cg_max_iterations)
+      .def_readwrite("armijo", &SolverOptions::armijo)
+      .def_readwrite("backtrack", &SolverOptions::backtrack)
+      .def_readwrite("flip_safety", &SolverOptions::flip_safety)
+      .def_readwrite("max_stalled_steps", &SolverOptions::max_stalled_steps)
+      .def_readwrite("time_limit_seconds", &SolverOptions::time_limit_seconds);
+}
+
+}  // namespace
+
+void bindSolver(py::module_& m) {
+  py::class_<CancelToken>(m, "CancelToken",
+                          "Set from any thread to stop a running solve at its next iteration.")
+      .def(py::init<>())
+      .def("cancel", [](CancelToken& t) { t.flag = true; })
+      .def("reset", [](CancelToken& t) { t.flag = false; })
+      .def_property_readonly("cancelled", [](const CancelToken& t) { return t.flag.load(); });
+
+  bindConstraints(m);
+  bindOptions(m);
+
+  m.def(
+      "solve",
+      [](const TetMesh& mesh, const Constraints& constraints, const Points& start,
+         const std::string& metric, SolverOptions options, py::object progress,
+         CancelToken* cancel) {
+        const Objective objective(mesh, metricFromName(metric));
+        ProgressBridge bridge(progress);
+        if (!progress.is_none()) {
+          options.progress = [&bridge](int it, double e) { return bridge(it, e); };
+        }
+        options.cancel = cancel ? &cancel->flag : nullptr;
+        SolveResult result;
+        {
+          py::gil_scoped_release release;
+          result = solve(objective, constraints, start, options);
+        }
+        bridge.rethrow();
+        return resultDict(std::move(result));
+      },
+      py::arg("mesh"), py::arg("constraints"), py::arg("start"), py::arg("metric") = "lsd",
+      py::arg("options") = SolverOptions(), py::arg("progress") = py::none(),
+      py::arg("cancel") = nullptr,
+      "Minimises the distortion energy of mesh from start subject to constraints, with the GIL "
+      "released. progress(iteration, energy) may return False to stop; cancel is a "
+      "CancelToken. Returns a dict with positions and the solver's figures.");
+}
+
+}  // namespace tetdeform::python

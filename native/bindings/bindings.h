@@ -1,0 +1,36 @@
+// Shared pieces of the Python bindings: one bind function per topic, and the array conversions
+// that more than one topic needs.
+#pragma once
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+
+#include <vector>
+
+#include "tetdeform/constraints.h"
+#include "tetdeform/types.h"
+
+namespace tetdeform::python {
+
+namespace py = pybind11;
+
+// #P by 4 barycentric weights, the layout of MeshPoint::weight and Embedding::bary.
+using Weights = Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor>;
+// Any 1-D integer array; converted (with a copy) only when it is not already C-contiguous int32.
+using IndexArray = py::array_t<int, py::array::c_style | py::array::forcecast>;
+
+void bindMesh(py::module_& m);
+void bindSolver(py::module_& m);
+void bindMeshing(py::module_& m);
+
+// The entries of a 1-D index array. Throws std::invalid_argument on another shape.
+std::vector<int> toIndices(const IndexArray& a, const char* what);
+
+// Mesh points from #P by 4 vertex indices (-1 for unused slots) and #P by 4 weights.
+std::vector<MeshPoint> toMeshPoints(const Eigen::Ref<const Tets>& vertices,
+                                    const Eigen::Ref<const Weights>& weights);
+
+// The same points back as the two #P by 4 arrays.
+py::tuple fromMeshPoints(const std::vector<MeshPoint>& points);
+
+}  // namespace tetdeform::python

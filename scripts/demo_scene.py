@@ -1,0 +1,210 @@
+"""The TetDeform demo, run headless by scripts/demo.sh:
+
+    blender -b --factory-startup --python-exit-code 1 --python scripts/demo_scene.py -- --out out
+
+A bar (bound as a mesh: filled with tets) is bent a quarter circle by an Empty, and Suzanne (open
+and non-manifold: bound in a voxel cage) turns an ear up. Writes out/demo.blend with the result
+shape keys, Workbench renders of the rest and deformed shapes and of the distortion, and prints
+the solver's figures. The scene builders are also used by tests/blender.
+"""
+import argparse
+import json
+import math
+import os
+import sys
+
+import addon_utils
+import bpy
+from mathutils import Matrix, Vector
+
+# Slender enough that LSD keeps the volume within 1% through a quarter-circle bend.
+BAR_CELLS = (4, 4, 24)
+BAR_SIZE = (1.0, 1.0, 6.0)
+
+
+def script_args():
+    """The arguments after Blender's own `--`."""
+    return sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+
+
+def enable_addon():
+    """Enables the add-on found on BLENDER_USER_SCRIPTS (the repository's addon/tetdeform)."""
+    def fail(error):
+        raise RuntimeError(f"enabling tetdeform failed: {error}")
+    module = addon_utils.enable("tetdeform", default_set=True, handle_error=fail)
+    if module is None or not hasattr(bpy.types.Object, "tetdeform"):
+        raise RuntimeError("the tetdeform add-on was not found: set BLENDER_USER_SCRIPTS to a "
+                           "folder with addons/tetdeform")
+    return module
+
+
+def clear_scene():
+    for obj in list(bpy.data.objects):
+        bpy.data.objects.remove(obj)
+
+
+def activate(obj):
+    for other in bpy.context.view_layer.objects:
+        other.select_set(False)
+    obj.select_set(True)
+    bpy.context.view_layer.objects.active = obj
+
+
+def vertex_group(obj, name, keep):
+    """A vertex group of the vertices whose object-space position passes keep(co)."""
+    group = obj.vertex_groups.new(name=name)
+    group.add([v.index for v in obj.data.vertices if keep(v.co)], 1.0, 'REPLACE')
+    return group
+
+
+def add_handle(obj, group_name):
+    """A handle for the group through the add-on's operator; returns its new control Empty."""
+    activate(obj)
+    obj.vertex_groups.active_index = obj.vertex_groups[group_name].index
+    bpy.ops.object.tetdeform_handle_add(create_empty=True)
+    return obj.tetdeform.handles[-1].control
+
+
+def bind(obj, mode, **settings):
+    activate(obj)
+    obj.tetdeform.bind_mode = mode
+    for name, value in settings.items():
+        setattr(obj.tetdeform, name, value)
+    bpy.ops.object.tetdeform_bind()
+
+
+def solve(obj, **settings):
+    activate(obj)
+    for name, value in settings.items():
+        setattr(obj.tetdeform, name, value)
+    bpy.ops.object.tetdeform_solve()
+
+
+def bar_bend_matrix(obj, degrees):
+    """World matrix that carries the bar's top centre along a circular bend of the centreline
+    (length kept) and turns the top face with it."""
+    angle = math.radians(degrees)
+    radius = BAR_SIZE[2] / angle
+    end = Vector((radius * (1 - math.cos(angle)), 0.0, radius * math.sin(angle)))
+    return obj.matrix_world @ Matrix.Translation(end) @ Matrix.Rotation(angle, 4, 'Y')
+
+
+def bar_scene(location=(0.0, 0.0, 0.0), degrees=90.0):
+    """A bar anchored at the bottom whose top follows an Empty bent by `degrees`."""
+    bpy.ops.mesh.tetdeform_bar_add(cells=BAR_CELLS, size=BAR_SIZE)
+    bar = bpy.context.active_object
+    bar.location = location
+    bpy.context.view_layer.update()
+    vertex_group(bar, "Bottom", lambda co: co.z < 1e-4)
+    vertex_group(bar, "Top", lambda co: co.z > BAR_SIZE[2] - 1e-4)
+    bind(bar, 'TETRAHEDRALIZE', quality=2.0, max_volume=0.0005)
+    bar.tetdeform.anchor_group = "Bottom"
+    empty = add_handle(bar, "Top")
+    empty.matrix_world = bar_bend_matrix(bar, degrees)
+    return bar, empty
+
+
+def suzanne_scene(location=(0.0, 0.0, 0.0), scale=1.0):
+    """Suzanne in a voxel cage: the chin is anchored and the left ear turns up."""
+    bpy.ops.mesh.primitive_monkey_add(location=location)
+    suzanne = bpy.context.active_object
+    suzanne.scale = (scale, scale, scale)
+    bpy.context.view_layer.update()
+    vertex_group(suzanne, "Chin", lambda co: co.z < -0.5)
+    vertex_group(suzanne, "Ear", lambda co: co.x > 0.9)
+    bind(suzanne, 'VOXEL_CAGE', cage_resolution=16)
+    suzanne.tetdeform.anchor_group = "Chin"
+    empty = add_handle(suzanne, "Ear")
+    pivot = suzanne.matrix_world @ Vector((0.7, 0.0, 0.2))
+    turn = (Matrix.Translation(pivot) @ Matrix.Rotation(math.radians(-45), 4, 'Y')
+            @ Matrix.Translation(-pivot))
+    empty.matrix_world = turn @ empty.matrix_world
+    return suzanne, empty
+
+
+def stats_dict(obj):
+    s = obj.tetdeform
+    return {"status": s.stat_status, "iterations": s.stat_iterations, "seconds": s.stat_seconds,
+            "volume_ratio": s.stat_volume_ratio, "stretch": s.stat_stretch,
+            "min_det": s.stat_min_det, "inverted": s.stat_inverted,
+            "handle_error": s.stat_handle_error}
+
+
+def stats_line(obj):
+    s = obj.tetdeform
+    return (f"{obj.name:8s} {s.stat_status:10s} iterations {s.stat_iterations:3d}  "
+            f"time {s.stat_seconds:6.3f} s  volume ratio {s.stat_volume_ratio:.5f}  "
+            f"stretch {s.stat_stretch:.5f}  min det J {s.stat_min_det:.4f}  "
+            f"inverted {s.stat_inverted}  handle error {s.stat_handle_error:.2e}")
+
+
+# --- rendering ----------------------------------------------------------------------------
+
+def setup_render(scene, resolution=(1280, 720)):
+    scene.render.engine = 'BLENDER_WORKBENCH'
+    scene.render.resolution_x, scene.render.resolution_y = resolution
+    scene.render.resolution_percentage = 100
+    scene.render.image_settings.file_format = 'PNG'
+    scene.display.shading.light = 'STUDIO'
+    scene.display.shading.show_cavity = True
+    scene.display.shading.show_object_outline = True
+    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(camera)
+    camera.location = (0.8, -14.0, 5.0)
+    look = Vector((0.8, 0.0, 2.8)) - camera.location
+    camera.rotation_euler = look.to_track_quat('-Z', 'Y').to_euler()
+    camera.data.lens = 38
+    scene.camera = camera
+
+
+def show_results(objects, on):
+    for obj in objects:
+        key = obj.data.shape_keys.key_blocks[obj.tetdeform.result_shape_key]
+        key.value = 1.0 if on else 0.0
+
+
+def render(scene, path, color_type):
+    scene.display.shading.color_type = color_type
+    scene.render.filepath = path
+    bpy.ops.render.render(write_still=True)
+
+
+def main():
+    parser = argparse.ArgumentParser(prog="demo_scene.py")
+    parser.add_argument("--out", default="out")
+    out = os.path.abspath(parser.parse_args(script_args()).out)
+    os.makedirs(out, exist_ok=True)
+
+    helpers = enable_addon().helpers
+    clear_scene()
+    bar, _ = bar_scene(location=(-3.0, 0.0, 0.0))
+    suzanne, _ = suzanne_scene(location=(3.8, 0.0, 2.2), scale=1.6)
+    for obj in (bar, suzanne):
+        solve(obj, use_heat_map=True)
+        obj.data.color_attributes.active_color = obj.data.color_attributes["TetDeform Distortion"]
+
+    print("\nTetDeform demo")
+    report = {}
+    for obj in (bar, suzanne):
+        kind, tets, count = helpers.bind_summary(obj)
+        print(f"  {obj.name}: {count} vertices bound as {kind}, {tets} tets")
+        print("  " + stats_line(obj))
+        report[obj.name] = dict(stats_dict(obj), bind=kind, tets=tets, vertices=count)
+    with open(os.path.join(out, "stats.json"), "w") as f:
+        json.dump(report, f, indent=2)
+
+    scene = bpy.context.scene
+    setup_render(scene)
+    show_results((bar, suzanne), on=False)
+    render(scene, os.path.join(out, "rest.png"), 'OBJECT')
+    show_results((bar, suzanne), on=True)
+    render(scene, os.path.join(out, "deformed.png"), 'OBJECT')
+    render(scene, os.path.join(out, "distortion.png"), 'VERTEX')
+    scene.display.shading.color_type = 'OBJECT'
+    bpy.context.preferences.filepaths.save_version = 0  # no demo.blend1 backups
+    bpy.ops.wm.save_as_mainfile(filepath=os.path.join(out, "demo.blend"))
+    print(f"  wrote {out}/: demo.blend, rest.png, deformed.png, distortion.png, stats.json")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,77 @@
+"""Shared by the blender -b tests: the repository, the add-on, the demo's scene builders, and
+checks. Run as: blender -b --factory-startup --python-exit-code 1 --python test_x.py -- --repo R
+with BLENDER_USER_SCRIPTS pointing at tests/blender/user_scripts (addons/tetdeform links to the
+repository's add-on)."""
+import argparse
+import os
+import sys
+
+import numpy as np
+
+
+def _repo():
+    args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--repo", default=os.path.join(os.path.dirname(__file__), "..", ".."))
+    return os.path.abspath(parser.parse_known_args(args)[0].repo)
+
+
+REPO = _repo()
+sys.path.insert(0, os.path.join(REPO, "scripts"))
+import demo_scene as scene  # noqa: E402  (found through the path set just above)
+
+addon = scene.enable_addon()
+if not os.path.realpath(addon.__file__).startswith(os.path.join(REPO, "addon", "tetdeform")):
+    raise RuntimeError(f"tetdeform was loaded from {addon.__file__}, not from {REPO}/addon")
+helpers, operators = addon.helpers, addon.operators
+
+
+def expect_error(operator, fragment, **kwargs):
+    """Runs an operator that must fail with a report containing fragment."""
+    try:
+        operator(**kwargs)
+    except RuntimeError as error:
+        if fragment.lower() not in str(error).lower():
+            raise AssertionError(f"expected an error with {fragment!r}, got: {error}") from None
+        print(f"  ok, reported: {str(error).strip()}")
+        return
+    raise AssertionError(f"expected an error with {fragment!r}, the operator succeeded")
+
+
+def positions(obj, key_name=None):
+    """Vertex positions of the mesh, or of one of its shape keys."""
+    if key_name is None:
+        return helpers.vertex_positions(obj.data)
+    return helpers.shape_key_positions(obj.data.shape_keys.key_blocks[key_name])
+
+
+def expected_handle_positions(obj, handle_index, rest):
+    """Where the handle's vertices belong: its control's motion since bind, as for a Hook."""
+    handle = obj.tetdeform.handles[handle_index]
+    members = helpers.vertex_group_members(obj, handle.vertex_group)
+    m = helpers.handle_transform(obj, handle)
+    return members, rest[members] @ m[:3, :3].T + m[:3, 3]
+
+
+def check(condition, message):
+    if not condition:
+        raise AssertionError(message)
+    print(f"  ok, {message}")
+
+
+def check_solved(obj, rest, volume_tolerance=None):
+    """The result key exists relative to Basis, Basis and mesh are the rest shape, the stats
+    are those of a flip-free deformation that reached its targets."""
+    s = obj.tetdeform
+    keys = obj.data.shape_keys.key_blocks
+    check(s.result_shape_key in keys, f"shape key '{s.result_shape_key}' exists")
+    check(keys[s.result_shape_key].relative_key == keys["Basis"], "it is relative to Basis")
+    check(np.array_equal(positions(obj, "Basis"), rest), "Basis is unchanged")
+    check(np.array_equal(positions(obj), rest), "the mesh data is unchanged")
+    check(s.stat_status == "converged", f"status converged ({s.stat_status})")
+    check(s.stat_inverted == 0, "0 inverted tets")
+    check(s.stat_min_det > 0, f"min det J {s.stat_min_det:.4f} > 0")
+    check(s.stat_handle_error < 1e-6, f"handle error {s.stat_handle_error:.2e}")
+    if volume_tolerance is not None:
+        check(abs(s.stat_volume_ratio - 1) < volume_tolerance,
+              f"volume ratio {s.stat_volume_ratio:.5f} within {volume_tolerance:.0%}")

@@ -1,0 +1,78 @@
+"""The sidebar panels draw without a window: each panel's draw() runs against a stand-in layout
+that checks every property, operator and list it is asked to show really exists."""
+import os
+import sys
+
+import bpy
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from support import addon, check, scene  # noqa: E402
+
+
+def _has_property(data, name):
+    return name in data.bl_rna.properties
+
+
+class CheckingLayout:
+    """Accepts the UILayout calls the panels make and fails on unknown names."""
+
+    def __init__(self, shown):
+        self.shown = shown
+        self.use_property_split = self.use_property_decorate = self.alert = False
+
+    def _child(self, *_args, **_kwargs):
+        return self
+
+    row = column = box = split = grid_flow = _child
+
+    def label(self, text="", **_kwargs):
+        self.shown.append(("label", text))
+
+    def prop(self, data, name, **_kwargs):
+        assert _has_property(data, name), f"no property {name!r} on {data}"
+        self.shown.append(("prop", name))
+
+    def prop_search(self, data, name, search_data, search_name, **_kwargs):
+        assert _has_property(data, name) and _has_property(search_data, search_name), name
+        self.shown.append(("prop_search", name))
+
+    def operator(self, idname, **_kwargs):
+        module, name = idname.split(".")
+        assert hasattr(getattr(bpy.ops, module), name), idname
+        self.shown.append(("operator", idname))
+
+    def template_list(self, list_type, _list_id, data, name, active_data, active_name, **_kwargs):
+        assert hasattr(bpy.types, list_type), list_type
+        assert _has_property(data, name) and _has_property(active_data, active_name)
+        self.shown.append(("list", name))
+
+
+def draw_all(context):
+    shown = []
+    for panel_class in addon.ui._classes:
+        if not issubclass(panel_class, bpy.types.Panel) or not panel_class.poll(context):
+            continue
+        panel = type("Drawn", (), {"layout": CheckingLayout(shown)})()
+        panel_class.draw(panel, context)
+    return shown
+
+
+scene.clear_scene()
+bpy.ops.mesh.primitive_monkey_add()
+unbound = draw_all(bpy.context)
+check(("label", "Not bound") in unbound and ("operator", "object.tetdeform_bind") in unbound,
+      "an unbound mesh shows 'Not bound' and the Bind button")
+scene.clear_scene()
+bar, _ = scene.bar_scene(degrees=45)
+scene.activate(bar)
+scene.solve(bar)
+shown = draw_all(bpy.context)
+labels = [text for kind, text in shown if kind == "label"]
+check(any(text.startswith("Bound:") for text in labels), "a bound mesh shows its tets")
+check("Inverted tets" in labels and "Volume ratio" in labels, "the last solve's figures are shown")
+check(("list", "handles") in shown and ("prop_search", "anchor_group") in shown,
+      "anchors and the handle list are shown")
+bar.data.vertices.add(1)
+check(any(text.startswith("Stale bind") for kind, text in draw_all(bpy.context) if kind == "label"),
+      "a stale bind is flagged in the panel")
+print("test_ui: all passed")
