@@ -69,6 +69,8 @@ int runEdit(int tets, const std::string& solver, int repeats, double cap, const 
       .set("repeats", repeats)
       .set("iterations", r.iterations)
       .set("cg_iterations", r.cg_iterations)
+      .set("reach_iterations", r.reach_iterations)
+      .set("exact_iterations", r.exact_iterations)
       .set("seconds", t)
       .set("seconds_per_iteration", t / std::max(1, r.iterations))
       .set("element_seconds", r.element_seconds)

@@ -31,7 +31,8 @@ namespace {
 
 class Cholesky : public LinearSolverBase {
  public:
-  bool solve(const SparseMatrix& A, const Eigen::VectorXd& b, Eigen::VectorXd& x) override {
+  bool solve(const SparseMatrix& A, const Eigen::VectorXd& b, Eigen::VectorXd& x,
+             bool definite_only) override {
     if (!analyzed_ || A.nonZeros() != nnz_) {
       llt_.analyzePattern(A);
       analyzed_ = true;
@@ -39,7 +40,7 @@ class Cholesky : public LinearSolverBase {
     }
     double shift = 0.0;
     const double scale = A.diagonal().cwiseAbs().maxCoeff();
-    for (int attempt = 0; attempt < 12; ++attempt) {
+    for (int attempt = 0; attempt < (definite_only ? 1 : 12); ++attempt) {
       setShift(shift);
       llt_.factorize(A);
       if (llt_.info() == Eigen::Success) {
@@ -106,7 +107,8 @@ class BlockJacobi {
 class ConjugateGradient : public LinearSolverBase {
  public:
   ConjugateGradient(double tol, int max_it) : tol_(tol), max_it_(max_it) {}
-  bool solve(const SparseMatrix& A, const Eigen::VectorXd& b, Eigen::VectorXd& x) override {
+  bool solve(const SparseMatrix& A, const Eigen::VectorXd& b, Eigen::VectorXd& x,
+             bool definite_only) override {
     const BlockJacobi M(A);
     x.setZero(b.size());
     Eigen::VectorXd r = b, z, p, Ap;
@@ -118,7 +120,10 @@ class ConjugateGradient : public LinearSolverBase {
     for (int it = 0; it < max_it_ && r.norm() > stop; ++it) {
       symmetricProduct(A, p, Ap);
       const double curvature = p.dot(Ap);
-      if (!(curvature > 0.0)) break;  // negative curvature: keep the iterate so far
+      if (!(curvature > 0.0)) {  // negative curvature: keep the iterate so far, or give up
+        if (definite_only) return false;
+        break;
+      }
       const double alpha = rz / curvature;
       x += alpha * p;
       r -= alpha * Ap;

@@ -12,7 +12,10 @@ class LinearSolverBase {
  public:
   virtual ~LinearSolverBase() = default;
   // Solves A x = b. A is lower-stored for Cholesky, full for CG. Returns false on failure.
-  virtual bool solve(const SparseMatrix& A, const Eigen::VectorXd& b, Eigen::VectorXd& x) = 0;
+  // With definite_only, an A that shows itself indefinite (a failed factorization, negative
+  // curvature in CG) is a failure; otherwise Cholesky shifts the diagonal and CG stops early.
+  virtual bool solve(const SparseMatrix& A, const Eigen::VectorXd& b, Eigen::VectorXd& x,
+                     bool definite_only) = 0;
   // True when the solver needs both triangles of A.
   virtual bool needsFull() const = 0;
   virtual std::string name() const = 0;

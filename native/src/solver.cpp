@@ -83,12 +83,12 @@ class NewtonSystem {
   }
 
   // Direction d (3 #V) with d = dx + Z y and Z^T H Z y = -Z^T (g + H dx).
-  bool direction(const Eigen::VectorXd& rhs_full, Eigen::VectorXd& d) {
+  bool direction(const Eigen::VectorXd& rhs_full, Eigen::VectorXd& d, bool definite_only) {
     const SparseMatrix& H = assembler_.hessian();
     if (!cs_.hasLinearRows()) {
       Eigen::VectorXd rhs = rhs_full;
       zeroFixed(rhs);
-      return linear_.solve(H, rhs, d);
+      return linear_.solve(H, rhs, d, definite_only);
     }
     const SparseMatrix& Z = cs_.basis();
     SparseMatrix full;
@@ -105,7 +105,7 @@ class NewtonSystem {
       d.setZero(rhs.size());
       return true;
     }
-    if (!linear_.solve(reduced, Z.transpose() * rhs, y)) return false;
+    if (!linear_.solve(reduced, Z.transpose() * rhs, y, definite_only)) return false;
     d = Z * y;
     return true;
   }
@@ -175,6 +175,7 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
   bool reached = false;
   int stalled = 0;
   double g_ref = -1.0;
+  bool exact_failed = false;  // the exact Hessian was indefinite at the last try
   Points X = start;
   double E = objective.energy(X);
   Eigen::VectorXd g, hdx, d;
@@ -194,9 +195,23 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
     const Eigen::VectorXd dx =
         reached ? Eigen::VectorXd::Zero(3 * X.rows()) : cs->displacement(X, T);
 
-    auto te = Clock::now();
-    E = system.evaluate(X, kind, dx, g, hdx);
-    res.element_seconds += since(te);
+    // Near the minimum the exact Hessian is usually definite and gives quadratic convergence;
+    // it is tried first there (unless it just failed on a short step), the projection otherwise.
+    const bool try_exact = reached && !paper && opt.exact_hessian_when_definite && !exact_failed;
+    bool ok = false, used_exact = false;
+    for (const HessianKind k : {try_exact ? HessianKind::Exact : kind, kind}) {
+      auto te = Clock::now();
+      E = system.evaluate(X, k, dx, g, hdx);
+      res.element_seconds += since(te);
+      auto ts = Clock::now();
+      ok = system.direction(-(g + hdx), d, k == HessianKind::Exact && !paper);
+      res.solve_seconds += since(ts);
+      res.cg_iterations += linear->iterations;
+      used_exact = ok && k == HessianKind::Exact && !paper;
+      if (ok || k == kind) break;
+      exact_failed = true;
+    }
+    if (used_exact) ++res.exact_iterations;
     const double gnorm = system.gradientNorm(g);
     if (reached) {
       if (g_ref < 0) g_ref = std::max(gnorm, 1e-300);
@@ -205,11 +220,6 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
         break;
       }
     }
-
-    auto ts = Clock::now();
-    const bool ok = system.direction(-(g + hdx), d);
-    res.solve_seconds += since(ts);
-    res.cg_iterations += linear->iterations;
     if (!ok) {
       res.status = Status::Unreachable;
       res.message = "the linear solve failed";
@@ -240,6 +250,7 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
     }
     const bool was_reached = reached;
     if (alpha > 0.0) X = step(X, d, alpha);
+    if (alpha >= 1.0) exact_failed = false;  // a full step: close enough to try it again
     if (!reached) {
       // Part of the path gained: the whole sub-step, or the fraction alpha of it.
       const double gained = std::min(alpha, 1.0) * (trial - lambda);

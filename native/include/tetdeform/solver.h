@@ -37,6 +37,9 @@ struct SolverOptions {
   double armijo = 1e-4;      // mu of the Armijo condition
   double backtrack = 0.5;    // beta of the backtracking
   double flip_safety = 0.9;  // fraction of the exact flip bound a step may take
+  // Once the targets are reached, try Newton on the exact Hessian and fall back to the projected
+  // one only when it is indefinite: projection alone converges linearly near the minimum.
+  bool exact_hessian_when_definite = true;
   // Give up on reaching the targets when this many successive steps move them < 1e-9 of the way.
   int max_stalled_steps = 20;
   double time_limit_seconds = 0.0;  // 0: none
@@ -47,13 +50,14 @@ struct SolverOptions {
 };
 
 struct SolveResult {
-  Points positions;  // #V by 3: the last iterate (flip-free for barrier metrics); the start for InvalidInput
-                     // Converged/IterationLimit/TimeLimit
+  Points positions;  // #V by 3: the last iterate (flip-free for barrier metrics); the start for
+                     // InvalidInput Converged/IterationLimit/TimeLimit
   Status status = Status::InvalidInput;
   std::string message;
   int iterations = 0;
   int cg_iterations = 0;
   int reach_iterations = 0;  // iterations spent carrying handles to their targets
+  int exact_iterations = 0;  // iterations that used the exact (definite) Hessian
   double energy = 0.0;
   double handle_error = 0.0;
   std::vector<double> energy_history;  // energy after each iteration
