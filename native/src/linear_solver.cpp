@@ -13,12 +13,57 @@
 
 namespace tetdeform {
 
-void symmetricProduct(const SparseMatrix& A, const Eigen::VectorXd& x, Eigen::VectorXd& y) {
+// True when A is made of full 3x3 blocks: the three columns of each vertex have the same rows,
+// in aligned triples (every matrix the assembler and the constraint reduction build).
+bool hasBlockStructure(const SparseMatrix& A) {
+  if (A.cols() % 3) return false;
+  const int* outer = A.outerIndexPtr();
+  const int* inner = A.innerIndexPtr();
+  for (int j = 0; j < A.cols() / 3; ++j) {
+    const int n = outer[3 * j + 1] - outer[3 * j];
+    if (n % 3 || outer[3 * j + 2] - outer[3 * j + 1] != n ||
+        outer[3 * j + 3] - outer[3 * j + 2] != n)
+      return false;
+    for (int k = 0; k < n; k += 3) {
+      const int r = inner[outer[3 * j] + k];
+      if (r % 3 || inner[outer[3 * j] + k + 2] != r + 2 || inner[outer[3 * j + 1] + k] != r ||
+          inner[outer[3 * j + 2] + k] != r)
+        return false;
+    }
+  }
+  return true;
+}
+
+void symmetricProduct(const SparseMatrix& A, const Eigen::VectorXd& x, Eigen::VectorXd& y,
+                      bool blocks) {
   y.resize(A.rows());
-  const int n = static_cast<int>(A.cols());
   const int* outer = A.outerIndexPtr();
   const int* inner = A.innerIndexPtr();
   const double* val = A.valuePtr();
+  if (blocks) {
+    // Column group j of a symmetric matrix is its row group j: y_j = sum_i A_ij^T x_i, one
+    // index and one load of x_i per 3x3 block instead of per entry.
+    const int nb = static_cast<int>(A.cols() / 3);
+#pragma omp parallel for schedule(static) if (nb >= kParallelMinimum / 3)
+    for (int j = 0; j < nb; ++j) {
+      const double *c0 = val + outer[3 * j], *c1 = val + outer[3 * j + 1],
+                   *c2 = val + outer[3 * j + 2];
+      const int* rows = inner + outer[3 * j];
+      const int n = outer[3 * j + 1] - outer[3 * j];
+      double y0 = 0.0, y1 = 0.0, y2 = 0.0;
+      for (int k = 0; k < n; k += 3) {
+        const double* xi = x.data() + rows[k];
+        y0 += c0[k] * xi[0] + c0[k + 1] * xi[1] + c0[k + 2] * xi[2];
+        y1 += c1[k] * xi[0] + c1[k + 1] * xi[1] + c1[k + 2] * xi[2];
+        y2 += c2[k] * xi[0] + c2[k + 1] * xi[1] + c2[k + 2] * xi[2];
+      }
+      y[3 * j] = y0;
+      y[3 * j + 1] = y1;
+      y[3 * j + 2] = y2;
+    }
+    return;
+  }
+  const int n = static_cast<int>(A.cols());
 #pragma omp parallel for schedule(static) if (n >= kParallelMinimum)
   for (int c = 0; c < n; ++c) {  // column c of a symmetric matrix is its row c
     double s = 0.0;
@@ -106,19 +151,20 @@ class BlockJacobi {
 
 class ConjugateGradient : public LinearSolverBase {
  public:
-  ConjugateGradient(double tol, int max_it) : tol_(tol), max_it_(max_it) {}
+  explicit ConjugateGradient(int max_it) : max_it_(max_it) {}
   bool solve(const SparseMatrix& A, const Eigen::VectorXd& b, Eigen::VectorXd& x,
              bool definite_only) override {
     const BlockJacobi M(A);
+    const bool blocks = hasBlockStructure(A);
     x.setZero(b.size());
     Eigen::VectorXd r = b, z, p, Ap;
     M.apply(r, z);
     p = z;
     double rz = r.dot(z);
-    const double stop = tol_ * b.norm();
+    const double stop = tolerance * b.norm();
     iterations = 0;
     for (int it = 0; it < max_it_ && r.norm() > stop; ++it) {
-      symmetricProduct(A, p, Ap);
+      symmetricProduct(A, p, Ap, blocks);
       const double curvature = p.dot(Ap);
       if (!(curvature > 0.0)) {  // negative curvature: keep the iterate so far, or give up
         if (definite_only) return false;
@@ -139,7 +185,6 @@ class ConjugateGradient : public LinearSolverBase {
   std::string name() const override { return "cg"; }
 
  private:
-  double tol_;
   int max_it_;
 };
 
@@ -147,8 +192,8 @@ class ConjugateGradient : public LinearSolverBase {
 
 std::unique_ptr<LinearSolverBase> makeCholesky() { return std::make_unique<Cholesky>(); }
 
-std::unique_ptr<LinearSolverBase> makeConjugateGradient(double tolerance, int max_iterations) {
-  return std::make_unique<ConjugateGradient>(tolerance, max_iterations);
+std::unique_ptr<LinearSolverBase> makeConjugateGradient(int max_iterations) {
+  return std::make_unique<ConjugateGradient>(max_iterations);
 }
 
 }  // namespace tetdeform

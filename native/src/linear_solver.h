@@ -19,18 +19,24 @@ class LinearSolverBase {
   // True when the solver needs both triangles of A.
   virtual bool needsFull() const = 0;
   virtual std::string name() const = 0;
-  int iterations = 0;  // CG iterations of the last solve
+  int iterations = 0;       // CG iterations of the last solve
+  double tolerance = 1e-4;  // CG's relative residual; Cholesky ignores it
 };
 
 // Sparse Cholesky with the symbolic analysis done once and reused; a failed factorization
 // (semi-definite A) is retried with a growing diagonal shift.
 std::unique_ptr<LinearSolverBase> makeCholesky();
 
-// CG to relative residual `tolerance`; stops at negative curvature (for indefinite A, as the
-// paper's inexact Newton needs) and returns the iterate so far.
-std::unique_ptr<LinearSolverBase> makeConjugateGradient(double tolerance, int max_iterations);
+// CG to relative residual `tolerance` (a member, set per solve); stops at negative curvature (for
+// indefinite A, as the paper's inexact Newton needs) and returns the iterate so far.
+std::unique_ptr<LinearSolverBase> makeConjugateGradient(int max_iterations);
 
-// y = A x for a full-stored symmetric A, parallel over columns.
-void symmetricProduct(const SparseMatrix& A, const Eigen::VectorXd& x, Eigen::VectorXd& y);
+// True when A is made of full 3x3 blocks, as every matrix of the solver is.
+bool hasBlockStructure(const SparseMatrix& A);
+
+// y = A x for a full-stored symmetric A, parallel over columns; `blocks` (hasBlockStructure(A))
+// takes the 3x3-block path.
+void symmetricProduct(const SparseMatrix& A, const Eigen::VectorXd& x, Eigen::VectorXd& y,
+                      bool blocks);
 
 }  // namespace tetdeform

@@ -161,7 +161,7 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
   const bool use_cg = paper || opt.linear == LinearSolver::CG ||
                       (opt.linear == LinearSolver::Auto && free_unknowns >= opt.cg_threshold);
   std::unique_ptr<LinearSolverBase> linear =
-      use_cg ? makeConjugateGradient(opt.cg_tolerance, opt.cg_max_iterations) : makeCholesky();
+      use_cg ? makeConjugateGradient(opt.cg_max_iterations) : makeCholesky();
   res.linear_solver = linear->name();
   NewtonSystem system(objective, *cs, *linear);
   const HessianKind kind = paper ? HessianKind::Exact : HessianKind::Projected;
@@ -198,6 +198,10 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
     // Near the minimum the exact Hessian is usually definite and gives quadratic convergence;
     // it is tried first there (unless it just failed on a short step), the projection otherwise.
     const bool try_exact = reached && !paper && opt.exact_hessian_when_definite && !exact_failed;
+    // While the handles are still moving the step is a prediction and may be rough; the
+    // converging steps get the full CG accuracy.
+    linear->tolerance =
+        reached ? opt.cg_tolerance : std::max(opt.cg_tolerance, opt.cg_reach_tolerance);
     bool ok = false, used_exact = false;
     for (const HessianKind k : {try_exact ? HessianKind::Exact : kind, kind}) {
       auto te = Clock::now();

@@ -32,7 +32,8 @@ struct SolverOptions {
   double gradient_tolerance = 1e-6;
   // ... or when an iteration lowers the energy by less than energy_tolerance * |E|.
   double energy_tolerance = 1e-10;
-  double cg_tolerance = 1e-4;  // relative residual of the inner CG solves
+  double cg_tolerance = 1e-4;        // relative residual of the inner CG solves
+  double cg_reach_tolerance = 1e-2;  // the same while the handles are being carried
   int cg_max_iterations = 1000;
   double armijo = 1e-4;      // mu of the Armijo condition
   double backtrack = 0.5;    // beta of the backtracking
