@@ -11,6 +11,11 @@
 #include <cmath>
 #include <vector>
 
+// OpenBLAS, when it is the BLAS behind CHOLMOD, can be told to stay on one thread: measured
+// here, its threads on the many small supernodes made a factorization 3x (quiet machine) to 30x
+// (busy machine) slower. Weak, so any other BLAS links too.
+extern "C" void openblas_set_num_threads(int) __attribute__((weak));
+
 namespace tetdeform {
 
 // True when A is made of full 3x3 blocks: the three columns of each vertex have the same rows,
@@ -76,6 +81,9 @@ namespace {
 
 class Cholesky : public LinearSolverBase {
  public:
+  Cholesky() {
+    if (openblas_set_num_threads) openblas_set_num_threads(1);
+  }
   bool solve(const SparseMatrix& A, const Eigen::VectorXd& b, Eigen::VectorXd& x,
              bool definite_only) override {
     if (!analyzed_ || A.nonZeros() != nnz_) {
