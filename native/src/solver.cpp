@@ -177,7 +177,7 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
   double g_ref = -1.0;
   bool exact_failed = false;  // the exact Hessian was indefinite at the last try
   Points X = start;
-  double E = objective.energy(X);
+  double E = 0.0;  // energy at X, set by each evaluation
   Eigen::VectorXd g, hdx, d;
   res.status = Status::IterationLimit;
 
