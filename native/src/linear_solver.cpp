@@ -8,6 +8,8 @@
 #else
 #include <Eigen/SparseCholesky>
 #endif
+#include <Eigen/SparseCholesky>
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -86,6 +88,12 @@ class Cholesky : public LinearSolverBase {
   }
   bool solve(const SparseMatrix& A, const Eigen::VectorXd& b, Eigen::VectorXd& x,
              bool definite_only) override {
+    if (!factor(A, definite_only)) return false;
+    x = solveFactored(b);
+    return x.allFinite();
+  }
+  // Factors A (lower triangle read); with definite_only no shift is tried.
+  bool factor(const SparseMatrix& A, bool definite_only) {
     if (!analyzed_ || A.nonZeros() != nnz_) {
       llt_.analyzePattern(A);
       analyzed_ = true;
@@ -96,14 +104,13 @@ class Cholesky : public LinearSolverBase {
     for (int attempt = 0; attempt < (definite_only ? 1 : 12); ++attempt) {
       setShift(shift);
       llt_.factorize(A);
-      if (llt_.info() == Eigen::Success) {
-        x = llt_.solve(b);
-        if (x.allFinite()) return true;
-      }
+      if (llt_.info() == Eigen::Success) return true;
       shift = shift == 0.0 ? 1e-10 * scale : shift * 10.0;
     }
     return false;
   }
+  // Solves with the last successful factorization.
+  Eigen::VectorXd solveFactored(const Eigen::VectorXd& b) const { return llt_.solve(b); }
   bool needsFull() const override { return false; }
   std::string name() const override {
 #ifdef TETDEFORM_HAVE_CHOLMOD
@@ -157,16 +164,53 @@ class BlockJacobi {
   std::vector<Mat3> inv_;
 };
 
+// The coarse-grid part of the two-level preconditioner: P Ac^-1 P^T with Ac = P^T A P, factored
+// by the same Cholesky as the direct solver (its symbolic analysis kept across Newton steps).
+class CoarseCorrection {
+ public:
+  // False when Ac does not factor (A indefinite on the coarse space): then it is not used.
+  bool compute(const SparseMatrix& A, const SparseMatrix& P, const SparseMatrix& Pt) {
+    P_ = &P;
+    Pt_ = &Pt;
+    const SparseMatrix Ac = SparseMatrix(Pt * (A * P)).triangularView<Eigen::Lower>();
+    return factor_->factor(Ac, true);
+  }
+  // z += P Ac^-1 P^T r.
+  void add(const Eigen::VectorXd& r, Eigen::VectorXd& z) const {
+    z += *P_ * factor_->solveFactored(*Pt_ * r);
+  }
+
+ private:
+  const SparseMatrix *P_ = nullptr, *Pt_ = nullptr;
+  std::unique_ptr<Cholesky> factor_ = std::make_unique<Cholesky>();
+};
+
 class ConjugateGradient : public LinearSolverBase {
  public:
   explicit ConjugateGradient(int max_it) : max_it_(max_it) {}
+  void setCoarseSpace(SparseMatrix P) override {
+    P_ = std::move(P);
+    Pt_ = P_.transpose();
+  }
   bool solve(const SparseMatrix& A, const Eigen::VectorXd& b, Eigen::VectorXd& x,
              bool definite_only) override {
-    const BlockJacobi M(A);
+    const BlockJacobi jacobi(A);
+    // The coarse operator is rebuilt only when CG has slowed down since its last rebuild: a
+    // lagged one still preconditions well, and the Galerkin product costs several CG sweeps.
+    if (P_.rows() == A.rows() && P_.cols() > 0 &&
+        (!coarse_ok_ || iterations > 2 * fresh_iterations_)) {
+      coarse_ok_ = coarse_.compute(A, P_, Pt_);
+      fresh_iterations_ = -1;
+    }
+    const bool two_level = coarse_ok_ && P_.rows() == A.rows();
+    auto precondition = [&](const Eigen::VectorXd& r, Eigen::VectorXd& z) {
+      jacobi.apply(r, z);
+      if (two_level) coarse_.add(r, z);
+    };
     const bool blocks = hasBlockStructure(A);
     x.setZero(b.size());
     Eigen::VectorXd r = b, z, p, Ap;
-    M.apply(r, z);
+    precondition(r, z);
     p = z;
     double rz = r.dot(z);
     const double stop = tolerance * b.norm();
@@ -181,12 +225,13 @@ class ConjugateGradient : public LinearSolverBase {
       const double alpha = rz / curvature;
       x += alpha * p;
       r -= alpha * Ap;
-      M.apply(r, z);
+      precondition(r, z);
       const double rz_new = r.dot(z);
       p = z + (rz_new / rz) * p;
       rz = rz_new;
       iterations = it + 1;
     }
+    if (fresh_iterations_ < 0) fresh_iterations_ = std::max(iterations, 4);
     return x.allFinite();
   }
   bool needsFull() const override { return true; }
@@ -194,9 +239,55 @@ class ConjugateGradient : public LinearSolverBase {
 
  private:
   int max_it_;
+  SparseMatrix P_, Pt_;
+  CoarseCorrection coarse_;
+  bool coarse_ok_ = false;
+  int fresh_iterations_ = 0;  // CG iterations of the first solve after the last rebuild
 };
 
 }  // namespace
+
+// Free vertices per coarse node: 64 (four times coarser per axis) measured fastest on the bar
+// benchmark, against 27 and 125.
+constexpr double kCoarsening = 64.0;
+
+SparseMatrix gridCoarseSpace(const Points& X, const std::vector<char>& fixed) {
+  const int nv = static_cast<int>(X.rows());
+  int nfree = 0;
+  for (char f : fixed) nfree += !f;
+  const Vec3 lo = X.colwise().minCoeff(), hi = X.colwise().maxCoeff();
+  const Vec3 size = (hi - lo).cwiseMax(1e-12 * (hi - lo).maxCoeff());
+  // Cells of side h so that the grid has about nfree / kCoarsening nodes.
+  const double h = std::cbrt(size.prod() * kCoarsening / std::max(nfree, 1));
+  Eigen::Array3i cells;
+  for (int k = 0; k < 3; ++k) cells(k) = std::max(1, static_cast<int>(std::ceil(size(k) / h)));
+  auto node = [&](int i, int j, int k) { return i + (cells(0) + 1) * (j + (cells(1) + 1) * k); };
+  std::vector<Eigen::Triplet<double>> w;
+  std::vector<int> column(static_cast<size_t>(cells(0) + 1) * (cells(1) + 1) * (cells(2) + 1), -1);
+  int ncols = 0;
+  for (int v = 0; v < nv; ++v) {
+    if (fixed[v]) continue;
+    Eigen::Array3i c;
+    Vec3 t;
+    for (int k = 0; k < 3; ++k) {
+      const double u = (X(v, k) - lo(k)) / size(k) * cells(k);
+      c(k) = std::clamp(static_cast<int>(std::floor(u)), 0, cells(k) - 1);
+      t(k) = u - c(k);
+    }
+    for (int corner = 0; corner < 8; ++corner) {
+      const int dx = corner & 1, dy = (corner >> 1) & 1, dz = corner >> 2;
+      const double weight =
+          (dx ? t(0) : 1 - t(0)) * (dy ? t(1) : 1 - t(1)) * (dz ? t(2) : 1 - t(2));
+      if (weight == 0.0) continue;
+      int& col = column[node(c(0) + dx, c(1) + dy, c(2) + dz)];
+      if (col < 0) col = ncols++;
+      for (int k = 0; k < 3; ++k) w.emplace_back(3 * v + k, 3 * col + k, weight);
+    }
+  }
+  SparseMatrix P(3 * nv, 3 * ncols);
+  P.setFromTriplets(w.begin(), w.end());
+  return P;
+}
 
 std::unique_ptr<LinearSolverBase> makeCholesky() { return std::make_unique<Cholesky>(); }
 

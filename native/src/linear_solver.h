@@ -19,16 +19,25 @@ class LinearSolverBase {
   // True when the solver needs both triangles of A.
   virtual bool needsFull() const = 0;
   virtual std::string name() const = 0;
+  // A coarse space P (3 #V by 3 #coarse) for CG's two-level preconditioner; Cholesky ignores it.
+  virtual void setCoarseSpace(SparseMatrix P) { (void)P; }
   int iterations = 0;       // CG iterations of the last solve
   double tolerance = 1e-4;  // CG's relative residual; Cholesky ignores it
 };
+
+// Trilinear interpolation from a regular grid over the bounding box of X (#V by 3) with about
+// #free / 64 nodes, per coordinate: P (3 #V by 3 #nodes), zero rows for fixed vertices, nodes no
+// free vertex uses dropped. The coarse space of CG's two-level preconditioner.
+SparseMatrix gridCoarseSpace(const Points& X, const std::vector<char>& fixed);
 
 // Sparse Cholesky with the symbolic analysis done once and reused; a failed factorization
 // (semi-definite A) is retried with a growing diagonal shift.
 std::unique_ptr<LinearSolverBase> makeCholesky();
 
 // CG to relative residual `tolerance` (a member, set per solve); stops at negative curvature (for
-// indefinite A, as the paper's inexact Newton needs) and returns the iterate so far.
+// indefinite A, as the paper's inexact Newton needs) and returns the iterate so far. The
+// preconditioner is 3x3 block Jacobi, plus a coarse-grid correction P (P^T A P)^-1 P^T when a
+// coarse space is set and P^T A P factors (additive two-level).
 std::unique_ptr<LinearSolverBase> makeConjugateGradient(int max_iterations);
 
 // True when A is made of full 3x3 blocks, as every matrix of the solver is.

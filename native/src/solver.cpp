@@ -163,6 +163,12 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
   std::unique_ptr<LinearSolverBase> linear =
       use_cg ? makeConjugateGradient(opt.cg_max_iterations) : makeCholesky();
   res.linear_solver = linear->name();
+  // A coarse grid makes CG's iterations independent of the mesh size far more than block Jacobi
+  // alone; the paper's mode keeps the paper's block-Jacobi preconditioner.
+  if (use_cg && !paper && opt.coarse_grid && !cs->hasLinearRows()) {
+    linear->setCoarseSpace(gridCoarseSpace(start, cs->fixed()));
+    res.linear_solver += "+coarse";
+  }
   NewtonSystem system(objective, *cs, *linear);
   const HessianKind kind = paper ? HessianKind::Exact : HessianKind::Projected;
 

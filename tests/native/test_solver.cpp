@@ -114,9 +114,24 @@ TEST(Solver, CgAndCholeskyAgree) {
   const Mat4 bend = test::barEdits()[2].transform;
   const Outcome a = runEdit(Metric::LSD, bend), b = runEdit(Metric::LSD, bend, cg);
   EXPECT_EQ(b.result.status, Status::Converged);
-  EXPECT_EQ(b.result.linear_solver, "cg");
+  EXPECT_EQ(b.result.linear_solver, "cg+coarse");
   EXPECT_EQ(b.metrics.inverted, 0);
   EXPECT_LE((a.result.positions - b.result.positions).cwiseAbs().maxCoeff(), 1e-4);
+}
+
+TEST(Solver, CoarseGridCutsCgIterations) {
+  // The two-level preconditioner must give the same minimum with far fewer CG iterations than
+  // block Jacobi alone.
+  SolverOptions two_level, jacobi;
+  two_level.linear = jacobi.linear = LinearSolver::CG;
+  jacobi.coarse_grid = false;
+  const Mat4 bend = test::barEdits()[2].transform;
+  const Outcome a = runEdit(Metric::LSD, bend, two_level), b = runEdit(Metric::LSD, bend, jacobi);
+  EXPECT_EQ(a.result.status, Status::Converged);
+  EXPECT_EQ(b.result.linear_solver, "cg");
+  EXPECT_EQ(a.metrics.inverted, 0);
+  EXPECT_LT(2 * a.result.cg_iterations, b.result.cg_iterations);
+  EXPECT_NEAR(a.result.energy, b.result.energy, 1e-8 * b.result.energy);
 }
 
 TEST(Solver, PaperModeReachesTheSameMinimum) {

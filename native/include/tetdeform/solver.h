@@ -37,6 +37,8 @@ struct SolverOptions {
   double cg_tolerance = 1e-4;        // relative residual of the inner CG solves
   double cg_reach_tolerance = 1e-2;  // the same while the handles are being carried
   int cg_max_iterations = 1000;
+  // Projected Newton's CG adds a coarse-grid correction to block Jacobi (two-level).
+  bool coarse_grid = true;
   double armijo = 1e-4;      // mu of the Armijo condition
   double backtrack = 0.5;    // beta of the backtracking
   double flip_safety = 0.9;  // fraction of the exact flip bound a step may take
