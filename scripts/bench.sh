@@ -19,7 +19,7 @@ for tets in "${sizes[@]}"; do
   "$core" edit "$tets" newton-cg "$repeats" 600 "$out"
   "$core" edit "$tets" newton-cholmod "$repeats" 600 "$out"
   # The paper's solver gets ten minutes per run; a record with status time_limit says it was cut.
-  "$core" edit "$tets" paper 1 600 "$out"
+  "$core" edit "$tets" paper "$repeats" 600 "$out"
 done
 
 if [ -x build/native/tetdeform_bench_meshing ]; then

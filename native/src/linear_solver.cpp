@@ -1,5 +1,7 @@
 #include "linear_solver.h"
 
+#include <omp.h>
+
 #include <Eigen/Cholesky>
 
 #include "parallel.h"
@@ -12,11 +14,6 @@
 #include <algorithm>
 #include <cmath>
 #include <vector>
-
-// OpenBLAS, when it is the BLAS behind CHOLMOD, can be told to stay on one thread: measured
-// here, its threads on the many small supernodes made a factorization 3x (quiet machine) to 30x
-// (busy machine) slower. Weak, so any other BLAS links too.
-extern "C" void openblas_set_num_threads(int) __attribute__((weak));
 
 namespace tetdeform {
 
@@ -81,11 +78,21 @@ void symmetricProduct(const SparseMatrix& A, const Eigen::VectorXd& x, Eigen::Ve
 
 namespace {
 
+// BLAS on one thread while it is in scope. Measured here, OpenBLAS's OpenMP threads on CHOLMOD's
+// many small supernodes made factorizations 1.7x (5k tets) to 3x (100k) slower on a quiet
+// machine, and far worse on a busy one. The OpenMP build of OpenBLAS sizes each call by
+// omp_get_max_threads(), so this leaves the solver's own loops their threads.
+class SerialBlas {
+ public:
+  SerialBlas() : threads_(omp_get_max_threads()) { omp_set_num_threads(1); }
+  ~SerialBlas() { omp_set_num_threads(threads_); }
+
+ private:
+  int threads_;
+};
+
 class Cholesky : public LinearSolverBase {
  public:
-  Cholesky() {
-    if (openblas_set_num_threads) openblas_set_num_threads(1);
-  }
   bool solve(const SparseMatrix& A, const Eigen::VectorXd& b, Eigen::VectorXd& x,
              bool definite_only) override {
     if (!factor(A, definite_only)) return false;
@@ -99,6 +106,7 @@ class Cholesky : public LinearSolverBase {
       analyzed_ = true;
       nnz_ = A.nonZeros();
     }
+    const SerialBlas serial;
     double shift = 0.0;
     const double scale = A.diagonal().cwiseAbs().maxCoeff();
     for (int attempt = 0; attempt < (definite_only ? 1 : 12); ++attempt) {
@@ -110,7 +118,10 @@ class Cholesky : public LinearSolverBase {
     return false;
   }
   // Solves with the last successful factorization.
-  Eigen::VectorXd solveFactored(const Eigen::VectorXd& b) const { return llt_.solve(b); }
+  Eigen::VectorXd solveFactored(const Eigen::VectorXd& b) const {
+    const SerialBlas serial;
+    return llt_.solve(b);
+  }
   bool needsFull() const override { return false; }
   std::string name() const override {
 #ifdef TETDEFORM_HAVE_CHOLMOD

@@ -25,8 +25,8 @@ SolverMode solverModeFromName(const std::string& name);  // "newton" | "paper"
 struct SolverOptions {
   SolverMode mode = SolverMode::ProjectedNewton;
   LinearSolver linear = LinearSolver::Auto;
-  // Auto picks CG at or above this many free unknowns. On the bar benchmark CG was 4x faster
-  // than CHOLMOD at 8k tets and 3x at 100k (README); below ~1000 vertices a factorization costs
+  // Auto picks CG at or above this many free unknowns. On the bar benchmark CG (two-level) beat
+  // CHOLMOD at every size from 8k tets (README); below ~1000 vertices a factorization costs
   // milliseconds and is immune to bad conditioning, so small meshes keep Cholesky.
   int cg_threshold = 3000;
   int max_iterations = 200;
