@@ -224,7 +224,7 @@ double Assembler::evaluate(const Points& X, Eigen::VectorXd* gradient, HessianKi
           if (finite) {
             const Eigen::Matrix<double, 4, 3> W = vertexMap(term.B);
             g.noalias() = term.weight * P * W.transpose();
-            He.noalias() = term.weight * sandwich<4>(S, W * S.V);
+            He.noalias() = sandwich<4>(S, W * S.V, term.weight);
           }
         } else {
           finite = energyGradient(metric, J, psi, P);

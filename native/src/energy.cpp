@@ -127,29 +127,23 @@ bool positiveDefinite(const Mat3& A) {
   return A(0, 0) > 0.0 && A(0, 0) * A(1, 1) - A(0, 1) * A(1, 0) > 0.0 && A.determinant() > 0.0;
 }
 
-// The Hessian in the SVD frame, D with H = (V (x) U) D (V (x) U)^T: the scaling block on the
-// diagonal entries (vec indices 0, 4, 8), and for each pair (i, j) a 2x2 block on the entries
-// (i, j), (j, i) whose eigenvectors are the twist (skew) and flip (symmetric) modes.
-Mat9 frameMatrix(const Eigensystem& es, bool clamp) {
-  Mat3 A = es.scaling;
-  if (clamp && !positiveDefinite(A)) {
+// The eigensystem as the blocks of the frame Hessian D (spectral.h); `clamp` drops negative
+// eigenvalues. A pair's 2x2 block has the twist (skew) mode (1, -1)/sqrt 2 and the flip
+// (symmetric) mode (1, 1)/sqrt 2 as eigenvectors.
+void frameBlocks(const Eigensystem& es, bool clamp, SpectralHessian& S) {
+  S.scaling = es.scaling;
+  if (clamp && !positiveDefinite(S.scaling)) {
     Eigen::SelfAdjointEigenSolver<Mat3> eig;
-    eig.computeDirect(A);
-    A = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).asDiagonal() *
-        eig.eigenvectors().transpose();
+    eig.computeDirect(S.scaling);
+    S.scaling = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).asDiagonal() *
+                eig.eigenvectors().transpose();
   }
-  Mat9 D = Mat9::Zero();
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) D(4 * i, 4 * j) = A(i, j);
-  constexpr int pair[3][2] = {{1, 2}, {0, 2}, {0, 1}};
   for (int k = 0; k < 3; ++k) {
     const double twist = clamp ? std::max(es.twist(k), 0.0) : es.twist(k);
     const double flip = clamp ? std::max(es.flip(k), 0.0) : es.flip(k);
-    const int p = 3 * pair[k][1] + pair[k][0], q = 3 * pair[k][0] + pair[k][1];
-    D(p, p) = D(q, q) = 0.5 * (twist + flip);
-    D(p, q) = D(q, p) = 0.5 * (flip - twist);
+    S.same(k) = 0.5 * (twist + flip);
+    S.cross(k) = 0.5 * (flip - twist);
   }
-  return D;
 }
 
 // Eigensystem of f(I2, I3): Psi_i = 2 s_i f2 + f3 s_j s_k, so the twist eigenvalue
@@ -239,7 +233,8 @@ bool energyHessian(Metric m, const Mat3& J, Mat9& H) {
       Mat3 U, V;
       Vec3 s;
       rotationVariantSvd(J, U, s, V);
-      const SpectralHessian S{U, V, frameMatrix(arapEigensystem(s), false)};
+      SpectralHessian S{U, V, {}, {}, {}};
+      frameBlocks(arapEigensystem(s), false, S);
       H = sandwich(S, V);
       return true;
     }
@@ -261,7 +256,9 @@ bool projectedSpectral(Metric m, const Mat3& J, double& psi, Mat3& P, SpectralHe
     energyGradient(m, J, psi, P);
     S.U.setIdentity();
     S.V.setIdentity();
-    S.D = 2.0 / 3.0 * Mat9::Identity();
+    S.scaling = 2.0 / 3.0 * Mat3::Identity();
+    S.same.setConstant(2.0 / 3.0);
+    S.cross.setZero();
     return true;
   }
   Vec3 s;
@@ -280,7 +277,7 @@ bool projectedSpectral(Metric m, const Mat3& J, double& psi, Mat3& P, SpectralHe
     rotationVariantSvd(J, S.U, s, S.V);
     es = invariantEigensystem(f, s);
   }
-  S.D = frameMatrix(es, true);
+  frameBlocks(es, true, S);
   return true;
 }
 

@@ -5,33 +5,39 @@
 
 namespace tetdeform {
 
-// H = (V (x) U) D (V (x) U)^T in vec(J). D is block sparse: entries (0,4,8) x (0,4,8) and the
-// pairs (1,3), (2,6), (5,7).
+// H = (V (x) U) D (V (x) U)^T in vec(J), with D block sparse and kept as its blocks: `scaling`
+// on the diagonal entries (vec indices 0, 4, 8), and for the pair k = (i, j) the 2x2 block on
+// vec indices p = 3j + i, q = 3i + j with D(p,p) = D(q,q) = same(k), D(p,q) = cross(k).
 struct SpectralHessian {
   Mat3 U, V;
-  Mat9 D;
+  Mat3 scaling;
+  Vec3 same, cross;
 };
+
+// Vec indices (p, q) of pair k = (i, j), the pair that leaves out k.
+constexpr int kPairIndex[3][2] = {{7, 5}, {6, 2}, {3, 1}};
 
 // Psi, dPsi/dJ and the PSD-projected Hessian in the SVD frame. False where Psi is +inf.
 bool projectedSpectral(Metric m, const Mat3& J, double& psi, Mat3& P, SpectralHessian& S);
 
-// (L (x) U) D (L (x) U)^T for an R by 3 matrix L: with L = V it is the 9x9 Hessian in vec(J);
+// w (L (x) U) D (L (x) U)^T for an R by 3 matrix L: with L = V it is the 9x9 Hessian in vec(J);
 // with L = W V, W the 4x3 map of J = X_e W, it is the 12x12 Hessian in the tet's vertices.
 template <int R>
 Eigen::Matrix<double, 3 * R, 3 * R> sandwich(const SpectralHessian& S,
-                                             const Eigen::Matrix<double, R, 3>& L) {
+                                             const Eigen::Matrix<double, R, 3>& L, double w = 1.0) {
   constexpr int n = 3 * R;
   Eigen::Matrix<double, n, 9> M;  // M(3a + p, 3j + i) = L(a, j) U(p, i)
   for (int a = 0; a < R; ++a)
     for (int j = 0; j < 3; ++j) M.template block<3, 3>(3 * a, 3 * j) = L(a, j) * S.U;
-  // Column c of D has its entries at c's partner (pairs) or at 0, 4, 8 (the scaling block).
-  constexpr int partner[9] = {-1, 3, 6, 1, -1, 7, 2, 5, -1};
-  Eigen::Matrix<double, n, 9> MD;
-  for (int c = 0; c < 9; ++c) {
-    if (partner[c] < 0)
-      MD.col(c) = S.D(0, c) * M.col(0) + S.D(4, c) * M.col(4) + S.D(8, c) * M.col(8);
-    else
-      MD.col(c) = S.D(c, c) * M.col(c) + S.D(partner[c], c) * M.col(partner[c]);
+  Eigen::Matrix<double, n, 9> MD;  // w M D, block by block
+  const Mat3 A = w * S.scaling;
+  for (int i = 0; i < 3; ++i)
+    MD.col(4 * i) = A(0, i) * M.col(0) + A(1, i) * M.col(4) + A(2, i) * M.col(8);
+  for (int k = 0; k < 3; ++k) {
+    const int p = kPairIndex[k][0], q = kPairIndex[k][1];
+    const double a = w * S.same(k), b = w * S.cross(k);
+    MD.col(p) = a * M.col(p) + b * M.col(q);
+    MD.col(q) = a * M.col(q) + b * M.col(p);
   }
   // H = MD M^T with M^T = (L^T (x) U^T): first the U factor on each 3-column group, then L.
   Eigen::Matrix<double, n, 9> Y;
