@@ -33,7 +33,7 @@ def _ensure_object_mode(obj):
 
 def _mesh_object(context):
     obj = context.active_object
-    if obj is None or obj.type != 'MESH':
+    if not helpers.is_mesh_object(obj):
         raise UserError("Select a mesh object first")
     return obj
 
