@@ -77,8 +77,13 @@ class NewtonSystem {
       : cs_(cs), linear_(linear), assembler_(obj, cs.fixed(), linear.needsFull()) {}
 
   // Energy, gradient g (fixed rows zero) and Hessian at X; hdx = H * dx for the predictor.
+  // Once the handles are in place dx is zero: then H dx is too, and is not computed per tet.
   double evaluate(const Points& X, HessianKind kind, const Eigen::VectorXd& dx, Eigen::VectorXd& g,
                   Eigen::VectorXd& hdx) {
+    if (dx.isZero(0.0)) {
+      hdx.setZero(dx.size());
+      return assembler_.evaluate(X, &g, kind);
+    }
     return assembler_.evaluate(X, &g, kind, &dx, &hdx);
   }
 
