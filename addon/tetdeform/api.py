@@ -289,7 +289,8 @@ class DeformResult:
     """positions: (#V, 3) mesh (or cage) positions, the start positions unless ok; points: the
     positions of the points the anchors and handles index (the embedded points under an
     embedding, else = positions); stats: the solver's figures and the quality of positions
-    (handle_error is that of the solver's last iterate); tet_energy: (#T,) per-tet Psi(J)."""
+    (handle_error is that of the solver's last iterate); tet_energy: (#T,) per-tet Psi(J);
+    problem: the Deformation solved."""
 
     def __init__(self, positions, points, stats, tet_energy, energy_history):
         self.positions = positions
@@ -317,10 +318,15 @@ class Deformation:
     targets: per handle group an (k, 3) array of final positions or a 4x4 affine transform of
     the rest positions (the path then interpolates the transform, so large rotations work).
     With an embedding, the indices are those of the embedded points and the cage is deformed
-    (free-form deformation). handle_names label the groups in error messages."""
+    (free-form deformation). handle_names label the groups in error messages.
+
+    A warm start (start: positions of an earlier solve, e.g. the previous frame's) carries the
+    handles on from where they are there: from_transforms gives, per transform group, the
+    transform the group already has in start (None: the identity, i.e. the rest pose). Anchors
+    stay where start has them."""
 
     def __init__(self, mesh, anchors, handles, targets, metric="lsd", embedding=None, start=None,
-                 handle_names=None, **options):
+                 handle_names=None, from_transforms=None, **options):
         if not isinstance(mesh, TetMesh):
             raise ValueError(f"mesh must be a TetMesh, got {type(mesh).__name__}")
         if embedding is not None and embedding.num_cage_vertices != mesh.num_vertices:
@@ -334,13 +340,21 @@ class Deformation:
                  else [f"handle {i}" for i in range(len(groups))])
         if len(names) != len(groups):
             raise ValueError(f"{len(groups)} handle groups but {len(names)} handle names")
+        self.handle_names = names
         anchors = _vertex_set([] if anchors is None else anchors, "anchors", count)
         groups = [_vertex_set(g, names[i], count) for i, g in enumerate(groups)]
         _check_disjoint(anchors, groups, names)
+        if from_transforms is None:
+            from_transforms = [None] * len(groups)
+        if len(from_transforms) != len(groups):
+            raise ValueError(f"{len(groups)} handle groups but {len(from_transforms)} "
+                             "from_transforms")
         self.constraints = _native.Constraints()
         self._add_anchors(anchors)
-        for name, group, target in zip(names, groups, targets):
-            self._add_handle(name, group, target)
+        # What each group reaches, so that a later solve warm-started from this one can go on.
+        self.transforms = []
+        for name, group, target, start_transform in zip(names, groups, targets, from_transforms):
+            self.transforms.append(self._add_handle(name, group, target, start_transform))
 
     def _start_points(self):
         return self.embedding.apply(self.start) if self.embedding is not None else self.start
@@ -354,20 +368,24 @@ class Deformation:
             self.constraints.add_points(*self.embedding.points(anchors),
                                         self._start_points()[anchors])
 
-    def _add_handle(self, name, group, target):
+    def _add_handle(self, name, group, target, start_transform):
+        """Adds one handle group; returns its final transform (None for position targets)."""
         target = np.asarray(target, dtype=np.float64)
         if target.shape == (4, 4):  # positions always have 3 columns, so this is a transform
             to = _transform(target, f"the transform of {name}")
+            start = (np.eye(4) if start_transform is None
+                     else _transform(start_transform, f"the start transform of {name}"))
             if self.embedding is None:
-                self.constraints.add_handle_transform(group, to)
+                self.constraints.add_handle_transform(group, to, start)
             else:
-                self.constraints.add_points_transform(*self.embedding.points(group), to)
-            return
+                self.constraints.add_points_transform(*self.embedding.points(group), to, start)
+            return to
         positions = _points(target, f"the targets of {name}", len(group))
         if self.embedding is None:
             self.constraints.add_handle(group, positions)
         else:
             self.constraints.add_points(*self.embedding.points(group), positions)
+        return None
 
     def solve(self, progress=None, cancel=None):
         """Runs the solver (the GIL is released meanwhile). progress(iteration, energy) may
@@ -388,7 +406,9 @@ class Deformation:
                                                     "max_det", "inverted", "max_energy")})
         stats["targets_reached"] = reached
         points = self.embedding.apply(positions) if self.embedding is not None else positions
-        return DeformResult(positions, points, stats, quality["tet_energy"], r["energy_history"])
+        result = DeformResult(positions, points, stats, quality["tet_energy"], r["energy_history"])
+        result.problem = self
+        return result
 
 
 def _handle_groups(handles, targets):

@@ -1,7 +1,10 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Moving data between Blender and numpy: mesh arrays, vertex groups, shape keys, colors, and the
 bind stored with the object."""
+import zlib
+
 import numpy as np
+from mathutils import Matrix, Quaternion, Vector
 
 from . import api
 
@@ -44,12 +47,33 @@ def surface_in_space_of(obj, other):
     return V @ m[:3, :3].T + m[:3, 3], F
 
 
+def vertex_group_weights(obj, name):
+    """(indices int32, weights float64) of the vertices with a non-zero weight in group `name`."""
+    index = obj.vertex_groups[name].index
+    members, weights = [], []
+    for v in obj.data.vertices:
+        for g in v.groups:
+            if g.group == index and g.weight > 0.0:
+                members.append(v.index)
+                weights.append(g.weight)
+    return np.array(members, dtype=np.int32), np.array(weights, dtype=np.float64)
+
+
 def vertex_group_members(obj, name):
     """Indices (int32) of the vertices with a non-zero weight in group `name`."""
-    index = obj.vertex_groups[name].index
-    return np.fromiter((v.index for v in obj.data.vertices
-                        if any(g.group == index and g.weight > 0.0 for g in v.groups)),
-                       dtype=np.int32)
+    return vertex_group_weights(obj, name)[0]
+
+
+def first_non_finite(points):
+    """Index of the first row of points (n, 3) with a NaN or infinite value, or None."""
+    bad = ~np.isfinite(points).all(axis=1)
+    return int(np.argmax(bad)) if bad.any() else None
+
+
+def fingerprint(points):
+    """A checksum of exact positions: tells cheaply (panel redraws) whether any vertex moved."""
+    # A string: ID properties hold signed 32-bit integers only.
+    return f"{zlib.crc32(np.ascontiguousarray(points, dtype=np.float64).tobytes()):08x}"
 
 
 def shape_key_positions(key_block):
@@ -87,9 +111,10 @@ def write_heat_map(mesh, distortion):
 
 
 def store_bind(obj, kind, tet_mesh, embedding=None):
-    """Saves the tet mesh (and the object's embedding in a cage) on the object."""
+    """Saves the tet mesh (object space; and the object's embedding in a cage) on the object."""
     bind = {"kind": kind,
             "vertex_count": len(obj.data.vertices),
+            "fingerprint": fingerprint(vertex_positions(obj.data)),
             "vertices": tet_mesh.vertices.ravel().tolist(),
             "tets": tet_mesh.tets.ravel().tolist(),
             "num_surface_vertices": tet_mesh.num_surface_vertices}
@@ -126,17 +151,70 @@ def is_bound(obj):
 
 
 def bind_summary(obj):
-    """(kind, #tets, vertex count at bind) of the stored bind, without rebuilding it."""
+    """(kind, #tets, vertex count at bind, fingerprint of the rest positions at bind or None)
+    of the stored bind, without rebuilding it."""
     bind = obj[BIND_KEY]
-    return bind["kind"], len(bind["tets"]) // 4, bind["vertex_count"]
+    return bind["kind"], len(bind["tets"]) // 4, bind["vertex_count"], bind.get("fingerprint")
 
 
 def remove_bind(obj):
     del obj[BIND_KEY]
 
 
+def control_motion(handle):
+    """The control's world-space motion since bind (4x4 numpy)."""
+    return np.array(handle.control.matrix_world @ handle.bind_matrix.inverted())
+
+
 def handle_transform(obj, handle):
     """The control's motion since bind as a 4x4 transform of the object's local space."""
     to_world = obj.matrix_world
-    motion = handle.control.matrix_world @ handle.bind_matrix.inverted()
-    return np.array(to_world.inverted() @ motion @ to_world)
+    return np.array(to_world.inverted() @ Matrix(control_motion(handle)) @ to_world)
+
+
+def partial_transform(transform, weight, pivot):
+    """The affine 4x4 transform applied by the fraction weight in [0, 1]: its rotation about
+    pivot (3,) by slerp, its scale and the pivot's motion linearly. Unlike a linear blend of
+    positions (the Hook modifier's falloff) a half-weighted vertex turns half as far instead of
+    cutting the corner."""
+    to_pivot = Matrix.Translation(Vector(pivot))
+    moved, turned, scaled = (to_pivot.inverted() @ Matrix(transform) @ to_pivot).decompose()
+    part = Matrix.LocRotScale(moved * weight, Quaternion().slerp(turned, weight),
+                              Vector((1.0, 1.0, 1.0)).lerp(scaled, weight))
+    return np.array(to_pivot @ part @ to_pivot.inverted())
+
+
+class SolveFrame:
+    """The space the solver works in: object space times the linear part L (3x3) of the object's
+    world matrix, so that distortion is measured in world lengths and angles whatever the
+    object's unapplied scale, rotation or mirroring (the translation is left out: it changes
+    nothing and keeps coordinates small)."""
+
+    def __init__(self, obj):
+        self.linear = np.array(obj.matrix_world)[:3, :3]
+        if not np.isfinite(self.linear).all():
+            raise ValueError(f"the transform of '{obj.name}' is not finite")
+        scale = np.abs(np.linalg.det(self.linear)) ** (1.0 / 3.0)
+        if not scale > 0 or np.linalg.cond(self.linear) > 1e8:
+            raise ValueError(f"'{obj.name}' has a zero scale on some axis (Scale "
+                             f"{tuple(round(s, 4) for s in obj.scale)}): give every axis a scale")
+        self._homogeneous = np.eye(4)
+        self._homogeneous[:3, :3] = self.linear
+
+    def points(self, object_points):
+        """(n, 3) object-space points in the solve frame."""
+        return np.asarray(object_points) @ self.linear.T
+
+    def object_points(self, frame_points):
+        """(n, 3) solve-frame points back in object space."""
+        return np.linalg.solve(self.linear, np.asarray(frame_points).T).T
+
+    def transform(self, object_transform):
+        """A 4x4 transform of object space as a transform of the solve frame."""
+        return self._homogeneous @ object_transform @ np.linalg.inv(self._homogeneous)
+
+    def tet_mesh(self, object_mesh):
+        """The object-space TetMesh in the solve frame (a mirroring frame reorders the tets'
+        vertices to keep them positively oriented; the indices stay)."""
+        return api.TetMesh(self.points(object_mesh.vertices), object_mesh.tets,
+                           object_mesh.num_surface_vertices)

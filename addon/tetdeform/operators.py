@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Operators: bind, unbind, handle list editing, solve (modal, in a worker thread), add a bar."""
+import contextlib
 import threading
 
 import bpy
@@ -15,6 +16,15 @@ _NAVIGATION = {'MIDDLEMOUSE', 'WHEELUPMOUSE', 'WHEELDOWNMOUSE', 'TRACKPADPAN', '
                'MOUSEMOVE', 'INBETWEEN_MOUSEMOVE'}
 # Relative to the bounding-box diagonal: moves below this are no move, rest edits above it stale.
 _TOLERANCE = 1e-6
+# Handle vertices are grouped by weight to this precision (each level is one constraint group).
+_WEIGHT_LEVELS = 1000
+# Anchor vertices are those with at least this weight in the anchor group.
+ANCHOR_WEIGHT = 0.5
+# A cage leaving more than this fraction of the vertices outside is refused at bind.
+_MAX_OUTSIDE = 0.25
+# A result past these is reported as far outside normal distortion (a typo'd control, say).
+VOLUME_RATIO_LIMITS = (0.5, 2.0)
+STRETCH_LIMIT = 2.0
 
 
 class UserError(Exception):
@@ -25,17 +35,49 @@ def _diagonal(points):
     return float(np.linalg.norm(points.max(axis=0) - points.min(axis=0))) if len(points) else 0.0
 
 
-def _ensure_object_mode(obj):
-    # Edit-mode changes (e.g. to a shape key) live in the edit mesh until Object Mode loads them.
-    if obj.mode != 'OBJECT':
+@contextlib.contextmanager
+def object_mode(context):
+    """Runs the body in Object Mode and goes back to the mode the user was in, even on errors:
+    Edit-mode changes (e.g. to a shape key) live in the edit mesh until Object Mode loads them,
+    and shape keys written in Object Mode reach the edit mesh when it is entered again."""
+    obj = context.active_object
+    mode = obj.mode if obj is not None else 'OBJECT'
+    if mode != 'OBJECT':
         bpy.ops.object.mode_set(mode='OBJECT')
+    try:
+        yield
+    finally:
+        if mode != 'OBJECT' and context.active_object == obj and obj.mode != mode:
+            bpy.ops.object.mode_set(mode=mode)
 
 
 def _mesh_object(context):
     obj = context.active_object
     if not helpers.is_mesh_object(obj):
         raise UserError("Select a mesh object first")
+    if obj.data.users > 1:
+        # Linked duplicates (Alt+D) share the mesh and so its shape keys: a result written for
+        # one would move the others too.
+        raise UserError(f"The mesh '{obj.data.name}' of '{obj.name}' is shared by "
+                        f"{obj.data.users} objects (a linked duplicate): a result would move "
+                        "them all. Make it single user first (Object > Relations > Make Single "
+                        "User > Object & Data)")
     return obj
+
+
+def _check_finite(obj, points, what):
+    bad = helpers.first_non_finite(points)
+    if bad is not None:
+        raise UserError(f"Vertex {bad} of {what} has a coordinate that is not a number "
+                        f"({tuple(points[bad])}): fix or delete it in Edit Mode first")
+
+
+def _solve_frame(obj):
+    try:
+        return helpers.SolveFrame(obj)
+    except ValueError as error:
+        message = str(error)
+        raise UserError(message[:1].upper() + message[1:]) from None
 
 
 # --- bind -----------------------------------------------------------------------------------
@@ -49,46 +91,63 @@ def _tetrahedralize_object(obj, settings, V, F):
                               max_relative_volume=settings.max_volume)
 
 
-def _user_cage(obj, settings):
+def _user_cage(obj, settings, frame):
     cage = settings.cage_object
     if cage is None:
         raise UserError("Choose the cage object, or set Bind to Voxel Cage")
     if cage == obj:
         raise UserError("The cage must be another object than the one it deforms")
     CV, CF = helpers.surface_in_space_of(obj, cage)
+    _check_finite(cage, CV, f"the cage '{cage.name}'")
     try:
-        return api.cage(CV, CF, kind="user", quality=settings.quality,
+        return api.cage(frame.points(CV), CF, kind="user", quality=settings.quality,
                         max_relative_volume=settings.max_volume)
     except ValueError as error:
         raise UserError(f"The cage object '{cage.name}' cannot be used: {error}") from None
 
 
+def _check_outside(obj, embedding):
+    outside, total = embedding.outside, embedding.num_points
+    if outside > _MAX_OUTSIDE * total:
+        raise UserError(f"The cage leaves {outside} of the {total} vertices of '{obj.name}' "
+                        "outside: make the cage enclose the whole mesh (scale it up), or use "
+                        "Voxel Cage")
+
+
 def bind(obj):
-    """Builds the tet mesh (or cage and embedding) of obj and stores it with the object."""
+    """Builds the tet mesh (or cage and embedding) of obj and stores it with the object.
+
+    The tets are made in the solve frame (world lengths, so that unapplied scale does not
+    distort their shapes) and stored in object space. Handles keep the rest poses of their
+    controls: binding again does not lose the pose the controls are in."""
     settings = obj.tetdeform
     V, F = helpers.object_surface(obj)
     if len(F) == 0:
         raise UserError(f"'{obj.name}' has no faces to bind")
+    _check_finite(obj, V, f"'{obj.name}'")
+    frame = _solve_frame(obj)
+    W = frame.points(V)
     embedding = None
     if settings.bind_mode == 'TETRAHEDRALIZE':
-        tet_mesh = _tetrahedralize_object(obj, settings, V, F)
+        tet_mesh = _tetrahedralize_object(obj, settings, W, F)
     else:
         if settings.bind_mode == 'VOXEL_CAGE':
-            tet_mesh = api.cage(V, F, kind="voxel", resolution=settings.cage_resolution)
+            tet_mesh = api.cage(W, F, kind="voxel", resolution=settings.cage_resolution)
         else:
-            tet_mesh = _user_cage(obj, settings)
-        embedding = api.embed(tet_mesh, V)
-    helpers.store_bind(obj, settings.bind_mode, tet_mesh, embedding)
-    for handle in settings.handles:  # handles move relative to their controls as of now
-        if handle.control is not None:
-            handle.bind_matrix = handle.control.matrix_world
-    return tet_mesh, embedding
+            tet_mesh = _user_cage(obj, settings, frame)
+        embedding = api.embed(tet_mesh, W)
+        _check_outside(obj, embedding)
+    stored = frame.object_points(tet_mesh.vertices)
+    if embedding is None:  # the surface vertices exactly as they are, not as a round trip
+        stored[:len(V)] = V
+    object_mesh = api.TetMesh(stored, tet_mesh.tets, tet_mesh.num_surface_vertices)
+    helpers.store_bind(obj, settings.bind_mode, object_mesh, embedding)
+    return object_mesh, embedding
 
 
-# --- gathering a solve ----------------------------------------------------------------------
-
-def _load_current_bind(obj):
-    """The stored bind, refused when the mesh changed since (never deform with a stale one)."""
+def load_current_bind(obj):
+    """(TetMesh, Embedding or None, rest (#V, 3)) of the stored bind in object space; a
+    UserError saying why when it cannot be used now (never deform with a stale bind)."""
     if not helpers.is_bound(obj):
         raise UserError(f"'{obj.name}' is not bound: press Bind first")
     _kind, tet_mesh, embedding, count = helpers.load_bind(obj)
@@ -96,43 +155,106 @@ def _load_current_bind(obj):
     if len(rest) != count:
         raise UserError(f"The bind is stale: '{obj.name}' had {count} vertices when it was bound "
                         f"and has {len(rest)} now. Press Bind again")
-    if embedding is not None:
-        bound = embedding.apply(tet_mesh.vertices)
-    else:
-        bound = tet_mesh.vertices[:count]
+    _check_finite(obj, rest, f"'{obj.name}'")
+    bound = embedding.apply(tet_mesh.vertices) if embedding is not None else \
+        tet_mesh.vertices[:count]
     moved = float(np.abs(bound - rest).max()) if count else 0.0
-    if moved > 10 * _TOLERANCE * max(_diagonal(rest), 1e-12):
+    if not moved <= 10 * _TOLERANCE * max(_diagonal(rest), 1e-12):
         raise UserError(f"The bind is stale: the vertices of '{obj.name}' were moved since it was "
                         "bound (edit shapes in a shape key instead). Press Bind again")
     return tet_mesh, embedding, rest
 
 
+def bind_problem(obj):
+    """Why the stored bind of obj cannot be used now (a sentence), or None when it can."""
+    try:
+        load_current_bind(obj)
+    except UserError as error:
+        return str(error)
+    return None
+
+
+# Panel redraws ask often: the full check runs once per distinct vertex state.
+_problem_cache = {}
+
+
+def bind_problem_cached(obj):
+    """bind_problem(obj), recomputed only when the vertices changed since the last call."""
+    if not helpers.is_bound(obj):
+        return bind_problem(obj)
+    state = (obj.name, len(obj.data.vertices), helpers.fingerprint(
+        helpers.vertex_positions(obj.data)), helpers.bind_summary(obj)[3])
+    if state not in _problem_cache:
+        if len(_problem_cache) > 64:
+            _problem_cache.clear()
+        _kind, _tets, _count, at_bind = helpers.bind_summary(obj)
+        same = at_bind is not None and state[2] == at_bind
+        _problem_cache[state] = None if same else bind_problem(obj)
+    return _problem_cache[state]
+
+
+# --- gathering a solve ----------------------------------------------------------------------
+
 def _group_members(obj, name, role):
+    """(indices, weights) of the vertices in the group, refused when missing or empty."""
     if name not in obj.vertex_groups:
         raise UserError(f"The {role} vertex group '{name}' does not exist on '{obj.name}'")
-    members = helpers.vertex_group_members(obj, name)
+    members, weights = helpers.vertex_group_weights(obj, name)
     if len(members) == 0:
         raise UserError(f"The {role} vertex group '{name}' is empty: assign vertices to it in "
                         "Edit Mode")
-    return members
+    return members, weights
 
 
-def _object_handles(obj):
-    """(names, vertex arrays, 4x4 transforms) of the handles driven by control objects."""
+def _control(handle):
+    """The handle's control object, refused when missing, deleted or degenerate."""
+    name = handle.vertex_group
+    control = handle.control
+    if control is None:
+        raise UserError(f"Handle '{name}' has no control object: pick an Empty")
+    if not control.users_scene:  # deleted (X) but kept alive by the handle's pointer
+        raise UserError(f"The control '{control.name}' of handle '{name}' is in no scene (was it "
+                        "deleted?): pick another control")
+    motion = helpers.control_motion(handle)
+    if not np.isfinite(motion).all():
+        raise UserError(f"The transform of the control '{control.name}' is not finite")
+    det = np.linalg.det(motion[:3, :3])
+    if det < 0:
+        raise UserError(f"The control '{control.name}' of handle '{name}' is mirrored since bind "
+                        "(a negative scale): the handle would be turned inside out, which no "
+                        "mesh can follow without inverting. Give it positive scales")
+    if not abs(det) > 1e-12:
+        raise UserError(f"The control '{control.name}' of handle '{name}' is scaled to zero: "
+                        "it would flatten the handle")
+    return control
+
+
+def _object_handles(obj, frame, rest):
+    """(names, vertex arrays, 4x4 transforms in the solve frame) of the handles driven by
+    control objects. A vertex of weight w follows the fraction w of its control's motion
+    (helpers.partial_transform); each weight level is one constraint group."""
     names, groups, transforms = [], [], []
     for number, handle in enumerate(obj.tetdeform.handles, start=1):
         if not handle.vertex_group:
             raise UserError(f"Handle {number} has no vertex group")
-        if handle.control is None:
-            raise UserError(f"Handle '{handle.vertex_group}' has no control object: pick an Empty")
-        names.append(f"the handle '{handle.vertex_group}'")
-        groups.append(_group_members(obj, handle.vertex_group, "handle"))
-        transforms.append(helpers.handle_transform(obj, handle))
+        _control(handle)
+        members, weights = _group_members(obj, handle.vertex_group, "handle")
+        transform = frame.transform(helpers.handle_transform(obj, handle))
+        pivot = frame.points(rest[members]).mean(axis=0)
+        levels = np.round(weights * _WEIGHT_LEVELS).astype(int)
+        for level in np.unique(levels)[::-1]:
+            label = f"the handle '{handle.vertex_group}'"
+            if level < _WEIGHT_LEVELS:
+                label += f" (weight {level / _WEIGHT_LEVELS:g})"
+            names.append(label)
+            groups.append(members[levels == level])
+            transforms.append(transform if level == _WEIGHT_LEVELS else
+                              helpers.partial_transform(transform, level / _WEIGHT_LEVELS, pivot))
     return names, groups, transforms
 
 
 def _shape_key_handles(obj, rest):
-    """(vertices, targets) of the vertices moved in the handle shape key."""
+    """(vertices, targets in object space) of the vertices moved in the handle shape key."""
     settings = obj.tetdeform
     name = settings.handle_shape_key
     keys = obj.data.shape_keys
@@ -143,6 +265,7 @@ def _shape_key_handles(obj, rest):
         raise UserError(f"The handle shape key '{name}' must be another key than Basis and the "
                         "result key")
     positions = helpers.shape_key_positions(key)
+    _check_finite(obj, positions, f"the shape key '{name}'")
     moved = np.flatnonzero(np.linalg.norm(positions - rest, axis=1) > _TOLERANCE * _diagonal(rest))
     if len(moved) == 0:
         raise UserError(f"No vertex is moved in the shape key '{name}': move the handle vertices "
@@ -157,49 +280,96 @@ def _check_result_key(obj):
         raise UserError("Choose a result shape key name other than the Basis key's")
 
 
-def gather(obj):
-    """The api.Deformation of obj's current settings, with every problem as a UserError."""
+def _warm_start(problem_mesh, names, start):
+    """(start positions, from_transforms) continuing from an earlier result of the same bind."""
+    if not isinstance(start, api.DeformResult):
+        raise TypeError("start must be the DeformResult of an earlier solve of this object")
+    if start.positions.shape != problem_mesh.vertices.shape:
+        raise UserError("The earlier result belongs to another bind: solve from rest")
+    reached = dict(zip(start.problem.handle_names, start.problem.transforms))
+    return start.positions, [reached.get(name) for name in names]
+
+
+def gather(obj, start=None):
+    """The api.Deformation of obj's current settings, in the solve frame (helpers.SolveFrame,
+    kept as problem.solve_frame), with every problem as a UserError. start: the DeformResult
+    of an earlier solve of the same bind (the previous frame of a bake, say) to warm-start from;
+    its handles go on from where they were."""
     settings = obj.tetdeform
     _check_result_key(obj)
-    tet_mesh, embedding, rest = _load_current_bind(obj)
+    object_mesh, embedding, rest = load_current_bind(obj)
+    frame = _solve_frame(obj)
+    mesh = frame.tet_mesh(object_mesh)
     anchors = None
     if settings.anchor_group:
-        anchors = _group_members(obj, settings.anchor_group, "anchor")
-    names, groups, targets = _object_handles(obj)
+        members, weights = _group_members(obj, settings.anchor_group, "anchor")
+        anchors = members[weights >= ANCHOR_WEIGHT]
+    names, groups, targets = _object_handles(obj, frame, rest)
     if settings.handle_shape_key:
         vertices, positions = _shape_key_handles(obj, rest)
         names.append(f"the shape key '{settings.handle_shape_key}'")
         groups.append(vertices)
-        targets.append(positions)
+        targets.append(frame.points(positions))
     if not groups:
         raise UserError("No handles: add a handle (a vertex group and a control Empty) or choose "
                         "a shape key for Shape Key Handles")
+    positions, from_transforms = (None, None) if start is None else \
+        _warm_start(mesh, names, start)
     try:
-        return api.Deformation(tet_mesh, anchors, groups, targets, settings.metric.lower(),
-                               embedding=embedding, handle_names=names,
-                               mode=settings.solver_mode, max_iterations=settings.max_iterations,
-                               gradient_tolerance=settings.gradient_tolerance,
-                               time_limit_seconds=settings.time_limit)
+        problem = api.Deformation(mesh, anchors, groups, targets, settings.metric.lower(),
+                                  embedding=embedding, start=positions, handle_names=names,
+                                  from_transforms=from_transforms, mode=settings.solver_mode,
+                                  max_iterations=settings.max_iterations,
+                                  gradient_tolerance=settings.gradient_tolerance,
+                                  time_limit_seconds=settings.time_limit)
     except ValueError as error:
         message = str(error)
         raise UserError(message[:1].upper() + message[1:]) from None
+    problem.solve_frame = frame
+    return problem
 
 
 # --- applying a result ----------------------------------------------------------------------
 
 def _check_result(result):
-    stats = result.stats
-    if stats["status"] == "cancelled":
+    """Refuses a result that is not the deformation asked for, saying what stopped it."""
+    stats, options = result.stats, result.problem.options
+    status = stats["status"]
+    short = (f"the handles stopped {stats['handle_error']:.3g} from their targets after "
+             f"{stats['iterations']} iterations")
+    if status == "cancelled":
         raise UserError("The solve was cancelled; the mesh is unchanged")
-    if stats["status"] == "unreachable":
-        raise UserError(f"Unreachable target: {stats['message']} (handle error "
-                        f"{stats['handle_error']:.3g}). Move the controls less far, anchor fewer "
-                        "vertices or bind with more tets; the mesh is unchanged")
-    if not result.ok:
-        raise UserError(f"Unreachable target within {stats['iterations']} iterations: the handles "
-                        f"stopped {stats['handle_error']:.3g} from their targets without inverting "
-                        "a tet. Move the controls less far, or raise Max Iterations or the Time "
-                        "Limit under Advanced; the mesh is unchanged")
+    if status == "unreachable":
+        raise UserError(f"Unreachable target: {stats['message']} ({short}). Move the controls "
+                        "less far, anchor fewer vertices or bind with more tets; the mesh is "
+                        "unchanged")
+    if result.ok:
+        return
+    if status == "time_limit":
+        raise UserError(f"Stopped by the Time Limit ({options.time_limit_seconds:g} s) before "
+                        f"the handles got there: {short}. Raise Time Limit under Advanced (0: no "
+                        "limit); the mesh is unchanged")
+    if status == "iteration_limit":
+        raise UserError(f"Stopped by Max Iterations ({options.max_iterations}) before the "
+                        f"handles got there: {short}. Raise Max Iterations under Advanced; the "
+                        "mesh is unchanged")
+    raise UserError(f"The solve ended '{status}' short of the targets: {short}; the mesh is "
+                    "unchanged")
+
+
+def result_warning(stats):
+    """A sentence when an accepted result is far outside normal distortion, else ''."""
+    problems = []
+    if stats["inverted"]:
+        problems.append(f"{stats['inverted']} inverted tets")
+    low, high = VOLUME_RATIO_LIMITS
+    if not low <= stats["volume_ratio"] <= high:
+        problems.append(f"volume ratio {stats['volume_ratio']:.3g}")
+    if stats["stretch"] > STRETCH_LIMIT:
+        problems.append(f"stretch {stats['stretch']:.3g}")
+    if stats["status"] != "converged":
+        problems.append(f"not converged ({stats['status'].replace('_', ' ')})")
+    return ("Check the result: " + ", ".join(problems)) if problems else ""
 
 
 def _store_stats(settings, stats):
@@ -212,14 +382,23 @@ def _store_stats(settings, stats):
     settings.stat_min_det = stats["min_det"]
     settings.stat_inverted = stats["inverted"]
     settings.stat_handle_error = stats["handle_error"]
+    settings.stat_warning = result_warning(stats)
+
+
+def result_object_points(obj, result):
+    """(#V, 3) object-space positions of obj's vertices in an accepted result: what a shape key
+    holds."""
+    count = len(obj.data.vertices)
+    return result.problem.solve_frame.object_points(result.points[:count])
 
 
 def apply_result(obj, problem, result):
-    """Writes an accepted result as the result shape key (and heat map), and its figures."""
+    """Writes an accepted result as the result shape key (and heat map), and its figures;
+    returns the warning sentence of result_warning ('' for a normal result)."""
     _check_result(result)
     settings = obj.tetdeform
     count = len(obj.data.vertices)
-    helpers.write_shape_key(obj, settings.result_shape_key, result.points[:count])
+    helpers.write_shape_key(obj, settings.result_shape_key, result_object_points(obj, result))
     if settings.handle_shape_key:  # the result already contains the key's motion: show it once
         obj.data.shape_keys.key_blocks[settings.handle_shape_key].value = 0.0
     if settings.use_heat_map:
@@ -227,6 +406,7 @@ def apply_result(obj, problem, result):
                                            problem.embedding)
         helpers.write_heat_map(obj.data, distortion[:count])
     _store_stats(settings, result.stats)
+    return settings.stat_warning
 
 
 class SolveJob:
@@ -279,6 +459,12 @@ class _MeshOperator:
         return helpers.is_mesh_object(context.active_object)
 
 
+def _moved_controls(obj):
+    """Names of the handle controls that are away from their rest pose."""
+    return [h.control.name for h in obj.tetdeform.handles if h.control is not None
+            and not np.allclose(helpers.control_motion(h), np.eye(4), atol=1e-9)]
+
+
 class OBJECT_OT_tetdeform_bind(_MeshOperator, Operator):
     """Fill the mesh with tets, or build a cage and embed the mesh in it"""
     bl_idname = "object.tetdeform_bind"
@@ -288,15 +474,23 @@ class OBJECT_OT_tetdeform_bind(_MeshOperator, Operator):
     def execute(self, context):
         try:
             obj = _mesh_object(context)
-            _ensure_object_mode(obj)
-            tet_mesh, embedding = bind(obj)
+            with object_mode(context):
+                tet_mesh, embedding = bind(obj)
         except (UserError, ValueError, RuntimeError) as error:
             self.report({'ERROR'}, str(error))
             return {'CANCELLED'}
         outside = embedding.outside if embedding is not None else 0
-        where = f", {outside} vertices outside the cage (extrapolated)" if outside else ""
         self.report({'INFO'}, f"Bound '{obj.name}': {tet_mesh.num_tets} tets, "
-                              f"{tet_mesh.num_vertices} tet vertices{where}")
+                              f"{tet_mesh.num_vertices} tet vertices")
+        if outside:
+            self.report({'WARNING'}, f"{outside} of the {embedding.num_points} vertices are "
+                                     "outside the cage and follow it by extrapolation: a larger "
+                                     "cage deforms them better")
+        moved = _moved_controls(obj)
+        if moved:
+            self.report({'INFO'}, f"The handles keep their rest poses: {', '.join(moved)} "
+                                  "stay posed, and Solve deforms to that pose. Rest Pose (in "
+                                  "the handle list) makes a control's current pose its rest")
         return {'FINISHED'}
 
 
@@ -325,14 +519,26 @@ class OBJECT_OT_tetdeform_handle_add(_MeshOperator, Operator):
     def execute(self, context):
         obj = context.active_object
         settings = obj.tetdeform
+        group = obj.vertex_groups.active
+        try:
+            if group is None:
+                raise UserError(f"'{obj.name}' has no vertex group: make one of the vertices the "
+                                "handle moves (Object Data > Vertex Groups), then Add Handle")
+            if group.name == settings.anchor_group:
+                raise UserError(f"The active vertex group '{group.name}' holds the anchors: make "
+                                "the handle's own group active")
+            with object_mode(context):  # Edit-mode assignments reach the groups only then
+                members = helpers.vertex_group_members(obj, group.name)
+            if len(members) == 0:
+                raise UserError(f"The vertex group '{group.name}' is empty: assign the handle's "
+                                "vertices to it in Edit Mode")
+        except UserError as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
         handle = settings.handles.add()
         settings.active_handle = len(settings.handles) - 1
-        group = obj.vertex_groups.active
-        if group is None or group.name == settings.anchor_group:
-            return {'FINISHED'}
         handle.vertex_group = group.name
-        members = helpers.vertex_group_members(obj, group.name)
-        if self.create_empty and len(members):
+        if self.create_empty:
             center = helpers.vertex_positions(obj.data)[members].mean(axis=0)
             handle.control = self._empty_at(context, obj, f"{obj.name} {group.name}", center)
         return {'FINISHED'}
@@ -363,6 +569,24 @@ class OBJECT_OT_tetdeform_handle_remove(_MeshOperator, Operator):
         return {'FINISHED'}
 
 
+class OBJECT_OT_tetdeform_handle_rest(_MeshOperator, Operator):
+    """Make the active handle's control pose its rest pose: the handle then moves relative to
+    where the control is now"""
+    bl_idname = "object.tetdeform_handle_rest"
+    bl_label = "Rest Pose"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def execute(self, context):
+        settings = context.active_object.tetdeform
+        if not 0 <= settings.active_handle < len(settings.handles) or \
+                settings.handles[settings.active_handle].control is None:
+            self.report({'ERROR'}, "Pick a handle with a control first")
+            return {'CANCELLED'}
+        handle = settings.handles[settings.active_handle]
+        handle.bind_matrix = handle.control.matrix_world
+        return {'FINISHED'}
+
+
 class OBJECT_OT_tetdeform_solve(_MeshOperator, Operator):
     """Deform the bound mesh so the handles follow their controls; writes the result shape key.
     Esc cancels a running solve"""
@@ -372,16 +596,19 @@ class OBJECT_OT_tetdeform_solve(_MeshOperator, Operator):
 
     def _prepare(self, context):
         obj = _mesh_object(context)
-        _ensure_object_mode(obj)
-        context.view_layer.update()  # world matrices of controls moved by scripts
-        return obj, gather(obj)
+        with object_mode(context):
+            context.view_layer.update()  # world matrices of controls moved by scripts
+            return obj, gather(obj)
 
-    def _finish(self, obj, problem, result):
-        apply_result(obj, problem, result)
+    def _finish(self, context, obj, problem, result):
+        with object_mode(context):
+            warning = apply_result(obj, problem, result)
         s = result.stats
         self.report({'INFO'}, f"TetDeform: {s['iterations']} iterations, {s['seconds']:.2f} s, "
                               f"volume ratio {s['volume_ratio']:.4f}, "
                               f"{s['inverted']} inverted tets")
+        if warning:
+            self.report({'WARNING'}, warning)
 
     def execute(self, context):
         # Synchronous: scripts, redo and background mode.
@@ -393,7 +620,7 @@ class OBJECT_OT_tetdeform_solve(_MeshOperator, Operator):
                 result = problem.solve(progress=lambda iteration, _e: wm.progress_update(iteration))
             finally:
                 wm.progress_end()
-            self._finish(obj, problem, result)
+            self._finish(context, obj, problem, result)
         except (UserError, ValueError, RuntimeError) as error:
             self.report({'ERROR'}, str(error))
             return {'CANCELLED'}
@@ -441,7 +668,7 @@ class OBJECT_OT_tetdeform_solve(_MeshOperator, Operator):
         try:
             if obj is None:
                 raise UserError(f"'{self._object_name}' was deleted during the solve")
-            self._finish(obj, self._job.problem, self._job.outcome())
+            self._finish(context, obj, self._job.problem, self._job.outcome())
         except (UserError, ValueError, RuntimeError) as error:
             self.report({'ERROR'}, str(error))
             return {'CANCELLED'}
@@ -484,7 +711,8 @@ def _add_bar_menu(self, _context):
 
 
 _classes = (OBJECT_OT_tetdeform_bind, OBJECT_OT_tetdeform_unbind, OBJECT_OT_tetdeform_handle_add,
-            OBJECT_OT_tetdeform_handle_remove, OBJECT_OT_tetdeform_solve, MESH_OT_tetdeform_bar_add)
+            OBJECT_OT_tetdeform_handle_remove, OBJECT_OT_tetdeform_handle_rest,
+            OBJECT_OT_tetdeform_solve, MESH_OT_tetdeform_bar_add)
 
 
 def register():

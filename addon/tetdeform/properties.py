@@ -17,7 +17,9 @@ def _control_changed(self, _context):
 
 class TetDeformHandle(PropertyGroup):
     """A handle: the vertices of a group follow a control object's transform."""
-    vertex_group: StringProperty(name="Vertex Group", description="Vertices this handle moves")
+    vertex_group: StringProperty(
+        name="Vertex Group", description="Vertices this handle moves; a vertex of weight w "
+                                         "follows the fraction w of the control's motion")
     control: PointerProperty(
         name="Control", type=bpy.types.Object, update=_control_changed,
         description="Object (usually an Empty) whose motion since bind moves the handle vertices")
@@ -49,8 +51,9 @@ class TetDeformSettings(PropertyGroup):
         description="Voxels along the longest side of the object")
 
     # --- anchors and handles ---
-    anchor_group: StringProperty(name="Anchors",
-                                 description="Vertex group of vertices that stay put")
+    anchor_group: StringProperty(
+        name="Anchors", description="Vertex group of vertices that stay put (those of weight "
+                                    "0.5 and more)")
     handles: CollectionProperty(type=TetDeformHandle)
     active_handle: IntProperty(name="Active Handle", default=0)
     handle_shape_key: StringProperty(
@@ -93,6 +96,8 @@ class TetDeformSettings(PropertyGroup):
     stat_min_det: FloatProperty(name="Min det J", precision=5)
     stat_inverted: IntProperty(name="Inverted Tets")
     stat_handle_error: FloatProperty(name="Handle Error", precision=7)
+    stat_warning: StringProperty(
+        name="Warning", description="Why the last result looks far outside normal distortion")
 
 
 _classes = (TetDeformHandle, TetDeformSettings)

@@ -1,18 +1,42 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The "TetDeform" tab of the 3D viewport sidebar."""
+"""The "TetDeform" tab of the 3D viewport sidebar. Labels are kept short and put in a split
+column of their own, so that nothing is cut at the sidebar's default width."""
+import textwrap
+
 import bpy
 from bpy.types import Panel, UIList
 
-from . import helpers
+from . import helpers, operators
 
 _KIND_LABELS = {'TETRAHEDRALIZE': "mesh", 'VOXEL_CAGE': "voxel cage", 'CAGE_OBJECT': "cage object"}
+# Characters per line of a wrapped message at the sidebar's default width.
+_WRAP = 34
+
+
+def _labelled(layout, text, data, name, search=None):
+    """A row with the label in a column of its own and the field (or search field) after it."""
+    split = layout.split(factor=0.38)
+    split.label(text=text)
+    if search is None:
+        split.prop(data, name, text="")
+    else:
+        split.prop_search(data, name, search[0], search[1], text="")
+
+
+def _message(layout, text, icon):
+    """A sentence wrapped over several label rows (a label row does not wrap by itself)."""
+    lines = textwrap.wrap(text, _WRAP)
+    for number, line in enumerate(lines):
+        layout.label(text=line, icon=icon if number == 0 else 'BLANK1')
 
 
 class OBJECT_UL_tetdeform_handles(UIList):
     def draw_item(self, _context, layout, _data, item, _icon, _active_data, _active_prop, _index):
         row = layout.row(align=True)
         row.label(text=item.vertex_group or "(no group)", icon='GROUP_VERTEX')
-        row.label(text=item.control.name if item.control else "(no control)", icon='EMPTY_AXIS')
+        missing = item.control is None or not item.control.users_scene
+        row.alert = missing
+        row.label(text="(no control)" if missing else item.control.name, icon='EMPTY_AXIS')
 
 
 class _Sidebar:
@@ -33,13 +57,20 @@ class VIEW3D_PT_tetdeform(_Sidebar, Panel):
         if not helpers.is_bound(obj):
             self.layout.label(text="Not bound", icon='UNLINKED')
             return
-        kind, tets, count = helpers.bind_summary(obj)
-        if count != len(obj.data.vertices):
-            self.layout.alert = True
-            self.layout.label(text=f"Stale bind: {count} vertices then, "
-                                   f"{len(obj.data.vertices)} now", icon='ERROR')
-        else:
-            self.layout.label(text=f"Bound: {tets} tets ({_KIND_LABELS[kind]})", icon='LINKED')
+        problem = operators.bind_problem_cached(obj)
+        if problem is not None:
+            column = self.layout.column(align=True)
+            column.alert = True
+            column.label(text="Stale bind", icon='ERROR')
+            _message(column, problem, 'BLANK1')
+            return
+        kind, tets, _count, _print = helpers.bind_summary(obj)
+        self.layout.label(text=f"Bound: {tets} tets ({_KIND_LABELS[kind]})", icon='LINKED')
+        if obj.data.users > 1:
+            column = self.layout.column(align=True)
+            column.alert = True
+            _message(column, f"The mesh is shared by {obj.data.users} objects: make it single "
+                             "user to solve", 'ERROR')
 
 
 class VIEW3D_PT_tetdeform_bind(_Sidebar, Panel):
@@ -48,20 +79,20 @@ class VIEW3D_PT_tetdeform_bind(_Sidebar, Panel):
 
     def draw(self, context):
         layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
         settings = context.active_object.tetdeform
-        layout.prop(settings, "bind_mode")
+        _labelled(layout, "Bind", settings, "bind_mode")
+        column = layout.column(align=True)
         if settings.bind_mode == 'VOXEL_CAGE':
-            layout.prop(settings, "cage_resolution")
+            column.prop(settings, "cage_resolution")
         else:
             if settings.bind_mode == 'CAGE_OBJECT':
-                layout.prop(settings, "cage_object")
-            layout.prop(settings, "quality")
-            layout.prop(settings, "max_volume")
+                _labelled(layout, "Cage", settings, "cage_object")
+                column = layout.column(align=True)
+            column.prop(settings, "quality")
+            column.prop(settings, "max_volume", text="Max Vol.")
         row = layout.row(align=True)
         row.operator("object.tetdeform_bind", icon='MOD_MESHDEFORM')
-        row.operator("object.tetdeform_unbind", text="", icon='X')
+        row.operator("object.tetdeform_unbind", icon='X')
 
 
 class VIEW3D_PT_tetdeform_handles(_Sidebar, Panel):
@@ -72,7 +103,7 @@ class VIEW3D_PT_tetdeform_handles(_Sidebar, Panel):
         layout = self.layout
         obj = context.active_object
         settings = obj.tetdeform
-        layout.prop_search(settings, "anchor_group", obj, "vertex_groups", icon='PINNED')
+        _labelled(layout, "Anchors", settings, "anchor_group", (obj, "vertex_groups"))
         row = layout.row()
         row.template_list("OBJECT_UL_tetdeform_handles", "", settings, "handles", settings,
                           "active_handle", rows=3)
@@ -81,14 +112,14 @@ class VIEW3D_PT_tetdeform_handles(_Sidebar, Panel):
         column.operator("object.tetdeform_handle_remove", text="", icon='REMOVE')
         if 0 <= settings.active_handle < len(settings.handles):
             handle = settings.handles[settings.active_handle]
-            column = layout.column(align=True)
-            column.prop_search(handle, "vertex_group", obj, "vertex_groups")
-            column.prop(handle, "control")
+            _labelled(layout, "Group", handle, "vertex_group", (obj, "vertex_groups"))
+            _labelled(layout, "Control", handle, "control")
+            layout.operator("object.tetdeform_handle_rest", icon='ARMATURE_DATA')
         if obj.data.shape_keys is not None:
-            layout.prop_search(settings, "handle_shape_key", obj.data.shape_keys, "key_blocks",
-                               icon='SHAPEKEY_DATA')
+            _labelled(layout, "Key Handles", settings, "handle_shape_key",
+                      (obj.data.shape_keys, "key_blocks"))
         else:
-            layout.label(text="Shape key handles: add shape keys first", icon='SHAPEKEY_DATA')
+            layout.label(text="Key handles: add shape keys", icon='SHAPEKEY_DATA')
 
 
 class VIEW3D_PT_tetdeform_solve(_Sidebar, Panel):
@@ -99,7 +130,7 @@ class VIEW3D_PT_tetdeform_solve(_Sidebar, Panel):
         layout = self.layout
         settings = context.active_object.tetdeform
         layout.row().prop(settings, "metric", expand=True)
-        layout.prop(settings, "result_shape_key")
+        _labelled(layout, "Result", settings, "result_shape_key")
         layout.prop(settings, "use_heat_map")
         layout.operator("object.tetdeform_solve", icon='PLAY')
 
@@ -111,16 +142,17 @@ class VIEW3D_PT_tetdeform_advanced(_Sidebar, Panel):
 
     def draw(self, context):
         layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
         settings = context.active_object.tetdeform
-        for name in ("solver_mode", "max_iterations", "gradient_tolerance", "time_limit"):
-            layout.prop(settings, name)
+        _labelled(layout, "Solver", settings, "solver_mode")
+        column = layout.column(align=True)
+        column.prop(settings, "max_iterations")
+        column.prop(settings, "gradient_tolerance")
+        column.prop(settings, "time_limit")
 
 
 class VIEW3D_PT_tetdeform_stats(_Sidebar, Panel):
     bl_label = "Last Solve"
-    bl_parent_id = "VIEW3D_PT_tetdeform"
+    bl_parent_id = "VIEW3D_PT_tetdeform_solve"
 
     @classmethod
     def poll(cls, context):
@@ -128,15 +160,23 @@ class VIEW3D_PT_tetdeform_stats(_Sidebar, Panel):
 
     def draw(self, context):
         s = context.active_object.tetdeform
-        rows = (("Status", s.stat_status), ("Iterations", str(s.stat_iterations)),
-                ("Time", f"{s.stat_seconds:.3f} s"), ("Volume ratio", f"{s.stat_volume_ratio:.5f}"),
-                ("Stretch", f"{s.stat_stretch:.5f}"), ("Min det J", f"{s.stat_min_det:.4g}"),
+        layout = self.layout
+        if s.stat_warning:
+            column = layout.column(align=True)
+            column.alert = True
+            _message(column, s.stat_warning, 'ERROR')
+        rows = (("Status", s.stat_status.replace("_", " ")),
+                ("Iterations", f"{s.stat_iterations} in {s.stat_seconds:.3f} s"),
+                ("Volume ratio", f"{s.stat_volume_ratio:.5f}"),
+                ("Stretch", f"{s.stat_stretch:.5f}"),
+                ("Min det J", f"{s.stat_min_det:.4g}"),
                 ("Inverted tets", str(s.stat_inverted)),
                 ("Handle error", f"{s.stat_handle_error:.3g}"))
-        grid = self.layout.grid_flow(row_major=True, columns=2, even_columns=True, align=True)
+        column = layout.column(align=True)
         for label, value in rows:
-            grid.label(text=label)
-            grid.label(text=value)
+            split = column.split(factor=0.5)
+            split.label(text=label)
+            split.label(text=value)
 
 
 _classes = (OBJECT_UL_tetdeform_handles, VIEW3D_PT_tetdeform, VIEW3D_PT_tetdeform_bind,

@@ -6,6 +6,7 @@ import sys
 import bpy
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import support  # noqa: E402
 from support import check, expect_error, scene  # noqa: E402
 
 solve, bind = bpy.ops.object.tetdeform_solve, bpy.ops.object.tetdeform_bind
@@ -74,17 +75,33 @@ def shape_key_errors(bar):
 
 
 def unreachable(bar, empty):
-    print("errors: unreachable target")
+    print("errors: mirrored control, unreachable target, limits")
     keys_before = bar.data.shape_keys.key_blocks.keys()
-    # Mirroring a solid block of handle vertices would invert its tets: no flip-free path.
+    # Mirroring a solid block of handle vertices would invert its tets: said before solving.
     scene.vertex_group(bar, "TopBlock", lambda co: co.z > scene.BAR_SIZE[2] - 0.6)
     bar.tetdeform.handles[0].vertex_group = "TopBlock"
     empty.scale.x = -1.0
-    bar.tetdeform.max_iterations = 40
-    expect_error(solve, "unreachable")
-    check(bar.data.shape_keys.key_blocks.keys() == keys_before, "no result key was written")
-    bar.tetdeform.handles[0].vertex_group = "Top"
+    expect_error(solve, "mirrored")
     empty.scale.x = 1.0
+    bpy.context.view_layer.update()
+    empty.matrix_world = scene.bar_bend_matrix(bar, 90)  # 45 degrees on from its rest pose
+    bar.tetdeform.max_iterations = 1
+    expect_error(solve, "Max Iterations (1)")
+    bar.tetdeform.max_iterations = 200
+    bar.tetdeform.time_limit = 1e-6
+    expect_error(solve, "Time Limit")
+    bar.tetdeform.time_limit = 0.0
+    # A shape key that mirrors the solid top block: its tets would have to turn inside out.
+    flip = bar.shape_key_add(name="Flip", from_mix=False)
+    block = support.helpers.vertex_group_members(bar, "TopBlock")
+    for v in block:
+        flip.data[v].co.x = -flip.data[v].co.x
+    bar.tetdeform.handles.clear()
+    bar.tetdeform.handle_shape_key = "Flip"
+    bar.tetdeform.max_iterations = 60
+    expect_error(solve, "unreachable")
+    check(bar.data.shape_keys.key_blocks.keys() == keys_before + ["Flip"],
+          "no result key was written")
 
 
 def stale(bar):
