@@ -47,8 +47,9 @@ def _points(a, name, rows=None):
         raise ValueError(f"{name} must have {rows} rows, got {p.shape[0]}")
     bad = ~np.isfinite(p).all(axis=1)
     if bad.any():
-        raise ValueError(f"{name} has {int(bad.sum())} non-finite rows "
-                         f"(first: row {int(np.argmax(bad))})")
+        first = int(np.argmax(bad))
+        raise ValueError(f"{name} has {int(bad.sum())} points that are not finite numbers (the "
+                         f"first is point {first}: {tuple(p[first].tolist())})")
     return p
 
 

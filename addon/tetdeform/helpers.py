@@ -151,10 +151,14 @@ def is_bound(obj):
 
 
 def bind_summary(obj):
-    """(kind, #tets, vertex count at bind, fingerprint of the rest positions at bind or None)
-    of the stored bind, without rebuilding it."""
+    """(kind, #tets, vertex count at bind) of the stored bind, without rebuilding it."""
     bind = obj[BIND_KEY]
-    return bind["kind"], len(bind["tets"]) // 4, bind["vertex_count"], bind.get("fingerprint")
+    return bind["kind"], len(bind["tets"]) // 4, bind["vertex_count"]
+
+
+def bind_fingerprint(obj):
+    """fingerprint() of the rest positions when the object was bound (None for older binds)."""
+    return obj[BIND_KEY].get("fingerprint")
 
 
 def remove_bind(obj):

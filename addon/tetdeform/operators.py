@@ -179,17 +179,18 @@ _problem_cache = {}
 
 
 def bind_problem_cached(obj):
-    """bind_problem(obj), recomputed only when the vertices changed since the last call."""
+    """bind_problem(obj), recomputed only when the vertices changed since the last call; no
+    check at all while they are exactly as they were at bind."""
     if not helpers.is_bound(obj):
         return bind_problem(obj)
-    state = (obj.name, len(obj.data.vertices), helpers.fingerprint(
-        helpers.vertex_positions(obj.data)), helpers.bind_summary(obj)[3])
+    now = helpers.fingerprint(helpers.vertex_positions(obj.data))
+    if now == helpers.bind_fingerprint(obj):
+        return None
+    state = (obj.name, now, helpers.bind_fingerprint(obj))
     if state not in _problem_cache:
         if len(_problem_cache) > 64:
             _problem_cache.clear()
-        _kind, _tets, _count, at_bind = helpers.bind_summary(obj)
-        same = at_bind is not None and state[2] == at_bind
-        _problem_cache[state] = None if same else bind_problem(obj)
+        _problem_cache[state] = bind_problem(obj)
     return _problem_cache[state]
 
 

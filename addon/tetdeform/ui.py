@@ -64,7 +64,7 @@ class VIEW3D_PT_tetdeform(_Sidebar, Panel):
             column.label(text="Stale bind", icon='ERROR')
             _message(column, problem, 'BLANK1')
             return
-        kind, tets, _count, _print = helpers.bind_summary(obj)
+        kind, tets, _count = helpers.bind_summary(obj)
         self.layout.label(text=f"Bound: {tets} tets ({_KIND_LABELS[kind]})", icon='LINKED')
         if obj.data.users > 1:
             column = self.layout.column(align=True)

@@ -163,7 +163,7 @@ def test_tet_mesh_checks(small_bar):
     V, T = mesh.vertices, mesh.tets
     with pytest.raises(ValueError, match=r"shape \(n, 3\)"):
         td.TetMesh(V[:, :2], T)
-    with pytest.raises(ValueError, match="non-finite"):
+    with pytest.raises(ValueError, match="not finite"):
         td.TetMesh(np.where(np.arange(len(V))[:, None] == 3, np.nan, V), T)
     with pytest.raises(ValueError, match="outside"):
         td.TetMesh(V, np.vstack([T, [[0, 1, 2, len(V)]]]))
@@ -190,7 +190,7 @@ _MOVED = None  # targets placeholder: the top vertices moved a little
     ("top", "top", _MOVED, "both the anchors and handle 0"),
     (None, [], _MOVED, "no vertices"),
     (None, "top", lambda n: np.zeros((n - 1, 3)), "must have"),
-    (None, "top", lambda n: np.full((n, 3), np.inf), "non-finite"),
+    (None, "top", lambda n: np.full((n, 3), np.inf), "not finite"),
     (None, "top", lambda n: np.ones((4, 4)), "affine"),
     (None, "top", lambda n: np.diag([0, 0, 0, 1.0]), "singular"),
 ])
