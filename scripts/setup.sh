@@ -20,5 +20,15 @@ fi
 
 # Blender 3.4.1 from Debian runs the system Python 3.11: the module must be built for that one.
 PYTHON="${TETDEFORM_PYTHON:-/usr/bin/python3.11}"
+# A build/ copied along with the checkout names the folder it was configured in, and CMake
+# refuses to use it from another: configure afresh then.
+cache=build/CMakeCache.txt
+if [ -f "$cache" ]; then
+  configured="$(sed -n 's/^CMAKE_HOME_DIRECTORY:INTERNAL=//p' "$cache")"
+  if [ "$configured" != "$PWD" ]; then
+    echo "setup: build/ was configured for $configured; configuring it again for $PWD"
+    rm -rf build/CMakeCache.txt build/CMakeFiles
+  fi
+fi
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DPython_EXECUTABLE="$PYTHON" >/dev/null
 cmake --build build --parallel "$(nproc)"

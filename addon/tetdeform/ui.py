@@ -10,7 +10,7 @@ from . import helpers, operators
 
 _KIND_LABELS = {'TETRAHEDRALIZE': "mesh", 'VOXEL_CAGE': "voxel cage", 'CAGE_OBJECT': "cage object"}
 # Characters per line of a wrapped message at the sidebar's default width.
-_WRAP = 34
+_WRAP = 26
 
 
 def _labelled(layout, text, data, name, search=None):
@@ -116,7 +116,7 @@ class VIEW3D_PT_tetdeform_handles(_Sidebar, Panel):
             _labelled(layout, "Control", handle, "control")
             layout.operator("object.tetdeform_handle_rest", icon='ARMATURE_DATA')
         if obj.data.shape_keys is not None:
-            _labelled(layout, "Key Handles", settings, "handle_shape_key",
+            _labelled(layout, "Key", settings, "handle_shape_key",
                       (obj.data.shape_keys, "key_blocks"))
         else:
             layout.label(text="Key handles: add shape keys", icon='SHAPEKEY_DATA')
