@@ -1,7 +1,15 @@
 #!/usr/bin/env bash
 # Makes dist/tetdeform-<version>.zip: the tetdeform/ add-on folder with the native module built
-# for TETDEFORM_PYTHON (default /usr/bin/python3.11, Debian's Blender). Blender 3.4-4.1 install it
-# under Preferences > Add-ons > Install, 4.2+ as an extension (Install from Disk).
+# for TETDEFORM_PYTHON (default /usr/bin/python3.11, Debian's Blender) and, in tetdeform/lib/,
+# the shared libraries it needs that a stock system may lack (TetGen, CHOLMOD and the rest of
+# SuiteSparse, METIS, BLAS/LAPACK), with their licence texts. The module finds them through its
+# RPATH ($ORIGIN/lib). Blender 3.4-4.1 install the zip under Preferences > Add-ons > Install,
+# 4.2+ as an extension (Install from Disk).
+#
+# What stays a system dependency, and why: glibc (libc, libm; the module needs glibc >= the
+# version printed below), libstdc++ and libgcc_s (every desktop Linux has them, and Blender
+# itself links them), and libgomp: Blender may already have an OpenMP runtime loaded, and a
+# second copy of one in the same process is what OpenMP warns against.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -16,12 +24,33 @@ if [ "${#modules[@]}" -ne 1 ]; then
   echo "package: several native modules (${modules[*]}); remove the stale ones" >&2
   exit 1
 fi
+module="${modules[0]}"
+
+stage="$(mktemp -d)"
+trap 'rm -rf "$stage"' EXIT
+(cd addon && tar --exclude='__pycache__' --exclude='*.pyc' --exclude='lib' -cf - tetdeform) |
+  tar -C "$stage" -xf -
+mkdir -p "$stage/tetdeform/lib/licenses"
+
+# Every library the loader resolves for the module, less the system ones named above.
+system='^(linux-vdso|ld-linux|libc\.so|libm\.so|libpthread|libdl|librt|libstdc\+\+|libgcc_s|libgomp)'
+bundled=()
+while read -r name path; do
+  [[ "$name" =~ $system ]] && continue
+  [ -f "$path" ] || { echo "package: $name not found ($path)" >&2; exit 1; }
+  cp -L "$path" "$stage/tetdeform/lib/$name"
+  bundled+=("$name")
+  package="$(dpkg -S "$(readlink -f "$path")" 2>/dev/null | head -n1 | cut -d: -f1)"
+  if [ -n "$package" ] && [ -f "/usr/share/doc/$package/copyright" ]; then
+    cp "/usr/share/doc/$package/copyright" "$stage/tetdeform/lib/licenses/$package.txt"
+  fi
+done < <(ldd "$module" | awk '$2 == "=>" && $3 ~ /^\// {print $1, $3}')
 
 mkdir -p dist
 ZIP="dist/tetdeform-$VERSION.zip"
 rm -f "$ZIP"
-(cd addon && zip -qr "../$ZIP" tetdeform -x '*/__pycache__/*' '*.pyc')
-echo "package: wrote $ZIP ($(basename "${modules[0]}"))"
-# The module links these shared libraries dynamically: the target machine needs them too.
-echo "package: runtime libraries needed besides glibc/libstdc++:"
-ldd "${modules[0]}" | awk '$1 ~ /^lib(tet|cholmod|gomp|amd|colamd|camd|ccolamd|suitesparseconfig|metis|lapack|blas|openblas)/ {print "  " $1}'
+(cd "$stage" && zip -qr "$OLDPWD/$ZIP" tetdeform)
+echo "package: wrote $ZIP ($(basename "$module"), bundling ${bundled[*]})"
+glibc="$(objdump -T "$module" "$stage"/tetdeform/lib/*.so* 2>/dev/null |
+         grep -o 'GLIBC_[0-9.]*' | sort -V -u | tail -n1)"
+echo "package: needs $glibc or newer, libstdc++, libgcc_s and libgomp from the system"

@@ -24,4 +24,6 @@ if compgen -G "tests/blender/test_*.py" >/dev/null; then
       blender -b --factory-startup --python-exit-code 1 --python "$t" -- --repo "$PWD"
   done
 fi
+echo "== zip install on a machine without TetGen and SuiteSparse (mount namespace) =="
+bash tests/install/zip_install.sh
 echo "all test suites passed"

@@ -8,6 +8,12 @@ find_package(pybind11 2.6 CONFIG REQUIRED)
 pybind11_add_module(_native module.cpp bind_mesh.cpp bind_solver.cpp bind_meshing.cpp)
 target_link_libraries(_native PRIVATE tetdeform)
 target_compile_options(_native PRIVATE -Wall -Wextra)
+# scripts/package.sh bundles the shared libraries the module needs in tetdeform/lib/. DT_RPATH
+# (not RUNPATH) because the loader applies it to the libraries those libraries need as well
+# (CHOLMOD's AMD, METIS, BLAS...); where lib/ does not exist, as in a checkout, the system's
+# are used.
+target_link_options(_native PRIVATE "LINKER:--disable-new-dtags")
+set_target_properties(_native PROPERTIES BUILD_RPATH "\$ORIGIN/lib")
 set_target_properties(_native PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_SOURCE_DIR}/addon/tetdeform
   # Single-config generators put the module there directly; multi-config ones get the same

@@ -58,7 +58,7 @@ TEST(Solver, LsdVolumeOnBendsAndTwists) {
   // 1%; LSD's own minimiser is off by more on the bend and the 180 degree twist (see README,
   // "Volume"), so the bound asserted is the 3% these edits meet.
   for (int e : {2, 3, 4}) {
-    const auto& edit = test::barEdits()[e];
+    const test::BarEdit edit = test::barEdits()[e];  // a copy: barEdits() returns a temporary
     SCOPED_TRACE(edit.name);
     EXPECT_NEAR(runEdit(Metric::LSD, edit.transform).metrics.volume_ratio, 1.0, 0.03);
   }

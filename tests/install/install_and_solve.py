@@ -1,0 +1,40 @@
+"""Run by zip_install.sh inside Blender: installs the zip with Blender's own add-on installer
+into the (fresh) user scripts folder, enables it, prints what the installed module links, and
+bends a bar."""
+import os
+import subprocess
+import sys
+
+import addon_utils
+import bpy
+
+zip_file = os.path.abspath(sys.argv[sys.argv.index("--zip") + 1])
+bpy.ops.preferences.addon_install(filepath=zip_file)
+module = addon_utils.enable("tetdeform", default_set=True, handle_error=lambda e: print(e))
+if module is None:
+    raise RuntimeError("the installed tetdeform add-on did not enable")
+installed = os.path.dirname(module.__file__)
+if not installed.startswith(os.environ["BLENDER_USER_SCRIPTS"]):
+    raise RuntimeError(f"tetdeform was loaded from {installed}, not from the installed zip")
+native = module._native.__file__
+print(f"zip install test: installed into {installed}\nldd {os.path.basename(native)}:")
+print(subprocess.run(["ldd", native], capture_output=True, text=True).stdout)
+
+bpy.ops.mesh.tetdeform_bar_add(cells=(4, 4, 16), size=(1.0, 1.0, 4.0))
+bar = bpy.context.active_object
+bar.vertex_groups.new(name="Top").add(
+    [v.index for v in bar.data.vertices if v.co.z > 4 - 1e-4], 1.0, 'REPLACE')
+bar.vertex_groups.new(name="Bottom").add(
+    [v.index for v in bar.data.vertices if v.co.z < 1e-4], 1.0, 'REPLACE')
+bpy.ops.object.tetdeform_bind()
+bar.tetdeform.anchor_group = "Bottom"
+bar.vertex_groups.active_index = bar.vertex_groups["Top"].index
+bpy.ops.object.tetdeform_handle_add()
+empty = bar.tetdeform.handles[0].control
+empty.location.x += 1.0
+bpy.ops.object.tetdeform_solve()
+s = bar.tetdeform
+if s.stat_status != "converged" or s.stat_inverted != 0 or s.stat_handle_error > 1e-6:
+    raise RuntimeError(f"the installed add-on did not solve: {s.stat_status}")
+print(f"zip install test: passed (bar bent: {s.stat_iterations} iterations, volume ratio "
+      f"{s.stat_volume_ratio:.4f}, 0 inverted tets)")

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Installs the packaged zip into a fresh Blender user folder on a "machine" without our build
+# dependencies: in a mount namespace, every system library the module needs that Blender does
+# not need itself (TetGen, CHOLMOD and the rest of SuiteSparse, METIS) is hidden under an empty
+# file. Debian's Blender links BLAS/LAPACK itself, so those stay visible here; the zip bundles
+# them for Blenders that do not. Needs root (unshare -m); skipped with a reason otherwise.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+if [ "$(id -u)" -ne 0 ] || ! command -v unshare >/dev/null; then
+  echo "zip install test: skipped (needs root and unshare for a mount namespace)"
+  exit 0
+fi
+bash scripts/package.sh >/tmp/tetdeform-package.log 2>&1 || { cat /tmp/tetdeform-package.log; exit 1; }
+grep '^package:' /tmp/tetdeform-package.log
+zip_file="$(ls dist/tetdeform-*.zip | head -n1)"
+module=(addon/tetdeform/_native*.so)
+
+needed() { ldd "$1" | awk '$2 == "=>" && $3 ~ /^\// {print $3}'; }
+hidden=()
+for lib in $(needed "${module[0]}"); do
+  grep -qxF "$lib" <(needed /usr/bin/blender) && continue
+  case "$(basename "$lib")" in libc.so*|libm.so*|libstdc++*|libgcc_s*|libgomp*) continue;; esac
+  hidden+=("$(readlink -f "$lib")")
+done
+echo "zip install test: hiding ${hidden[*]}"
+user="$(mktemp -d)"
+trap 'rm -rf "$user"' EXIT
+mounts=""
+for lib in "${hidden[@]}"; do mounts+="mount --bind /dev/null '$lib' && "; done
+BLENDER_USER_SCRIPTS="$user" unshare -m sh -c "$mounts blender -b --factory-startup \
+  --python-exit-code 1 --python tests/install/install_and_solve.py -- --zip '$zip_file'"
