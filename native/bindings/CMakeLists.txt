@@ -14,11 +14,14 @@ target_compile_options(_native PRIVATE -Wall -Wextra)
 # are used.
 target_link_options(_native PRIVATE "LINKER:--disable-new-dtags")
 set_target_properties(_native PROPERTIES BUILD_RPATH "\$ORIGIN/lib")
+# A second build (the sanitizer one, scripts/test-sanitizers.sh) puts its module elsewhere.
+set(TETDEFORM_MODULE_DIR ${CMAKE_SOURCE_DIR}/addon/tetdeform CACHE PATH
+    "Folder the Python module _native is written to")
 set_target_properties(_native PROPERTIES
-  LIBRARY_OUTPUT_DIRECTORY ${CMAKE_SOURCE_DIR}/addon/tetdeform
+  LIBRARY_OUTPUT_DIRECTORY ${TETDEFORM_MODULE_DIR}
   # Single-config generators put the module there directly; multi-config ones get the same
   # folder for every configuration instead of a Release/ subfolder.
-  LIBRARY_OUTPUT_DIRECTORY_RELEASE ${CMAKE_SOURCE_DIR}/addon/tetdeform
-  LIBRARY_OUTPUT_DIRECTORY_DEBUG ${CMAKE_SOURCE_DIR}/addon/tetdeform
-  LIBRARY_OUTPUT_DIRECTORY_RELWITHDEBINFO ${CMAKE_SOURCE_DIR}/addon/tetdeform)
+  LIBRARY_OUTPUT_DIRECTORY_RELEASE ${TETDEFORM_MODULE_DIR}
+  LIBRARY_OUTPUT_DIRECTORY_DEBUG ${TETDEFORM_MODULE_DIR}
+  LIBRARY_OUTPUT_DIRECTORY_RELWITHDEBINFO ${TETDEFORM_MODULE_DIR})
 message(STATUS "tetdeform: Python module for ${Python_EXECUTABLE} (${Python_VERSION})")
