@@ -72,7 +72,18 @@ ConstraintSystem::ConstraintSystem(const Constraints& c, const Points& rest, con
     fixed_[v] = 1;
     fixed_point_[v] = static_cast<int>(i);
   }
-  if (rows_.empty()) return;
+  std::vector<char> pinned(3 * nv, 0);  // coordinates held at their start values
+  for (const CoordinatePin& pin : c.pins) {
+    if (pin.vertex >= nv)
+      throw std::invalid_argument("coordinate pin names vertex " + std::to_string(pin.vertex) +
+                                  " out of range");
+    if (fixed_[pin.vertex])
+      throw std::invalid_argument("vertex " + std::to_string(pin.vertex) +
+                                  " is both pinned and constrained");
+    pinned[3 * pin.vertex + pin.axis] = 1;
+  }
+  if (rows_.empty() && c.pins.empty()) return;
+  reduced_ = true;
 
   // Linear rows act on the vertices K they name that are not fixed outright.
   k_index_.assign(nv, -1);
@@ -80,35 +91,42 @@ ConstraintSystem::ConstraintSystem(const Constraints& c, const Points& rest, con
     for (int k = 0; k < 4; ++k) {
       const int v = points_[r].p.vertex[k];
       if (v >= 0 && points_[r].p.weight[k] != 0.0 && !fixed_[v] && k_index_[v] < 0) {
+        if (pinned[3 * v] || pinned[3 * v + 1] || pinned[3 * v + 2])
+          throw std::invalid_argument("vertex " + std::to_string(v) +
+                                      " is both pinned and in a point constraint");
         k_index_[v] = static_cast<int>(k_vertices_.size());
         k_vertices_.push_back(v);
       }
     }
   const int nk = static_cast<int>(k_vertices_.size()), m = static_cast<int>(rows_.size());
-  Eigen::MatrixXd C = Eigen::MatrixXd::Zero(m, nk);
-  for (int i = 0; i < m; ++i)
-    for (int k = 0; k < 4; ++k) {
-      const int v = points_[rows_[i]].p.vertex[k];
-      if (v >= 0 && k_index_[v] >= 0) C(i, k_index_[v]) += points_[rows_[i]].p.weight[k];
-    }
-  // C = U S V^T: the pseudo-inverse meets consistent targets exactly, and the columns of V past
-  // the numerical rank span the motions of K that leave every row's point in place.
-  Eigen::BDCSVD<Eigen::MatrixXd> svd(C, Eigen::ComputeThinU | Eigen::ComputeFullV);
-  const Eigen::VectorXd& s = svd.singularValues();
-  const double tol = 1e-10 * std::max(1.0, s.size() ? s(0) : 0.0);
-  int rank = 0;
-  while (rank < s.size() && s(rank) > tol) ++rank;
-  C_pinv_ = svd.matrixV().leftCols(rank) * s.head(rank).cwiseInverse().asDiagonal() *
-            svd.matrixU().leftCols(rank).transpose();
-  const Eigen::MatrixXd N = svd.matrixV().rightCols(nk - rank);
+  Eigen::MatrixXd N(nk, 0);
+  if (m > 0) {
+    Eigen::MatrixXd C = Eigen::MatrixXd::Zero(m, nk);
+    for (int i = 0; i < m; ++i)
+      for (int k = 0; k < 4; ++k) {
+        const int v = points_[rows_[i]].p.vertex[k];
+        if (v >= 0 && k_index_[v] >= 0) C(i, k_index_[v]) += points_[rows_[i]].p.weight[k];
+      }
+    // C = U S V^T: the pseudo-inverse meets consistent targets exactly, and the columns of V
+    // past the numerical rank span the motions of K that leave every row's point in place.
+    Eigen::BDCSVD<Eigen::MatrixXd> svd(C, Eigen::ComputeThinU | Eigen::ComputeFullV);
+    const Eigen::VectorXd& s = svd.singularValues();
+    const double tol = 1e-10 * std::max(1.0, s.size() ? s(0) : 0.0);
+    int rank = 0;
+    while (rank < s.size() && s(rank) > tol) ++rank;
+    C_pinv_ = svd.matrixV().leftCols(rank) * s.head(rank).cwiseInverse().asDiagonal() *
+              svd.matrixU().leftCols(rank).transpose();
+    N = svd.matrixV().rightCols(nk - rank);
+  }
 
+  // Z: a column per free coordinate of the other vertices (pinned ones have none), then the
+  // null space of C per coordinate on K.
   std::vector<Eigen::Triplet<double>> z;
   int col = 0;
   for (int v = 0; v < nv; ++v)
-    if (k_index_[v] < 0) {
-      for (int c3 = 0; c3 < 3; ++c3) z.emplace_back(3 * v + c3, col + c3, 1.0);
-      col += 3;
-    }
+    if (k_index_[v] < 0)
+      for (int c3 = 0; c3 < 3; ++c3)
+        if (!pinned[3 * v + c3]) z.emplace_back(3 * v + c3, col++, 1.0);
   for (int j = 0; j < N.cols(); ++j, col += 3)
     for (int kk = 0; kk < nk; ++kk)
       if (N(kk, j) != 0.0)

@@ -20,7 +20,8 @@ class ConstraintSystem {
   const std::vector<char>& fixed() const { return fixed_; }
   // Fixes vertices that no term touches (their Hessian rows would be empty).
   void fixUnused(const std::vector<char>& used);
-  bool hasLinearRows() const { return !k_vertices_.empty(); }
+  // Linear rows or coordinate pins: the unknowns are then reduced through basis().
+  bool hasLinearRows() const { return reduced_; }
   // Largest rotation angle of the transform groups (radians), to bound continuation steps.
   double maxRotation() const { return max_rotation_; }
 
@@ -29,8 +30,9 @@ class ConstraintSystem {
   // Displacement (3 #V) that moves the constrained unknowns of X onto the targets T; the K
   // part is the least-squares (minimum-norm) correction.
   Eigen::VectorXd displacement(const Points& X, const Points& T) const;
-  // Z (3 #V by n) mapping reduced unknowns to displacements: identity on non-K vertices, the
-  // null space of C (per coordinate) on K. Only when hasLinearRows().
+  // Z (3 #V by n) mapping reduced unknowns to displacements: identity on the unpinned
+  // coordinates of non-K vertices, the null space of C (per coordinate) on K. Only when
+  // hasLinearRows().
   const SparseMatrix& basis() const { return Z_; }
 
  private:
@@ -49,6 +51,7 @@ class ConstraintSystem {
   Eigen::MatrixXd C_pinv_;  // |K| by #rows
   SparseMatrix Z_;
   double max_rotation_ = 0.0;
+  bool reduced_ = false;
 };
 
 }  // namespace tetdeform

@@ -71,6 +71,16 @@ void Constraints::addPoints(const std::vector<MeshPoint>& points, const Points& 
   groups.push_back(std::move(g));
 }
 
+void Constraints::addCoordinatePins(const std::vector<CoordinatePin>& coordinates) {
+  for (const CoordinatePin& c : coordinates) {
+    if (c.vertex < 0 || c.axis < 0 || c.axis > 2)
+      throw std::invalid_argument("constraints: coordinate pin (vertex " +
+                                  std::to_string(c.vertex) + ", axis " + std::to_string(c.axis) +
+                                  ") is invalid");
+    pins.push_back(c);
+  }
+}
+
 int Constraints::numPoints() const {
   int n = 0;
   for (const auto& g : groups) n += static_cast<int>(g.points.size());

@@ -30,9 +30,17 @@ struct PointGroup {
   Mat4 to = Mat4::Identity();
 };
 
+// One coordinate (axis 0, 1, 2 = x, y, z) of a vertex, held at its start value. A 3-2-1 set of
+// them removes the rigid motions of an energy that has no other constraints (interpolation.h).
+struct CoordinatePin {
+  int vertex = 0;
+  int axis = 0;
+};
+
 // All the constraints of one solve. Every point must end at its target.
 struct Constraints {
   std::vector<PointGroup> groups;
+  std::vector<CoordinatePin> pins;
 
   // Vertices that stay where they are in the start positions.
   void addAnchors(const std::vector<int>& vertices, const Points& start);
@@ -43,6 +51,9 @@ struct Constraints {
                           const Mat4& from = Mat4::Identity());
   // General points (#points) moved to targets (#points by 3).
   void addPoints(const std::vector<MeshPoint>& points, const Points& targets);
+
+  // Single coordinates held at their start values.
+  void addCoordinatePins(const std::vector<CoordinatePin>& coordinates);
 
   int numPoints() const;
 };
