@@ -1,0 +1,45 @@
+// A compatible tet state M_1 from a target shape (Sec. 5.2 needs M_0 and M_1 over the same tets).
+//
+// Mesh bind: the given vertices (the surface) go to their targets, the others are untangled
+// from wherever the rest positions put them (untangle.h), then the metric is minimised with the
+// surface held: no straight-line path, so parts turned by more than 180 degrees work.
+// Cage bind: the cage is fitted flip-free to targets of embedded points by the untangler with a
+// least-squares data term (a soft fit; the residual is reported for the caller to blend in).
+#pragma once
+#include <string>
+#include <vector>
+
+#include "tetdeform/solver.h"
+#include "tetdeform/untangle.h"
+
+namespace tetdeform {
+
+struct CompatibleOptions {
+  Metric metric = Metric::LSD;
+  UntangleOptions untangle;
+  SolverOptions solver;     // the final minimisation of a mesh bind
+  double data_weight = 1e4;  // the cage fit's data term (see UntangleProblem)
+};
+
+struct CompatibleResult {
+  Points positions;  // #V by 3 (flip-free when ok)
+  bool ok = false;
+  std::string message;  // why not ok: which tets and vertices stay inverted, or the solver
+  Status status = Status::InvalidInput;  // of the final solve (mesh bind)
+  int iterations = 0;                    // untangler L-BFGS plus final Newton iterations
+  double seconds = 0.0;
+  double min_det = 0.0;
+  std::vector<int> inverted;  // tets with det J <= 0 (the untangler's min_det) at the end
+  Points residual;            // cage bind: #P by 3 targets minus fitted points
+  double max_residual = 0.0;  // cage bind: the largest residual distance
+};
+
+// Mesh bind: vertices (#n) at targets (#n by 3), the rest flip-free.
+CompatibleResult compatibleState(const TetMesh& mesh, const std::vector<int>& vertices,
+                                 const Points& targets, const CompatibleOptions& options = {});
+
+// Cage bind: cage positions with points (#P, weighted cage vertices) near targets (#P by 3).
+CompatibleResult fitCage(const TetMesh& cage, const std::vector<MeshPoint>& points,
+                         const Points& targets, const CompatibleOptions& options = {});
+
+}  // namespace tetdeform
