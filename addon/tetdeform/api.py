@@ -24,7 +24,8 @@ except ImportError as error:  # the module is built per Python version: say whic
 
 __all__ = ["TetMesh", "Embedding", "Deformation", "DeformResult", "CancelToken", "METRICS",
            "tetrahedralize", "cage", "embed", "deform", "metrics", "check_surface", "bar",
-           "boundary_faces", "vertex_distortion"]
+           "boundary_faces", "vertex_distortion", "CompatibleState", "MorphResult",
+           "compatible_state", "fit_cage", "interpolate", "morph_sequence"]
 
 METRICS = tuple(_native.metric_names())  # "lsd", "imr", "arap", "stretch"
 CancelToken = _native.CancelToken
@@ -471,3 +472,214 @@ def vertex_distortion(mesh, tet_energy, metric="lsd", embedding=None):
     total = np.bincount(tets, weights * np.repeat(excess, 4), minlength=mesh.num_vertices)
     volume = np.bincount(tets, weights, minlength=mesh.num_vertices)
     return np.divide(total, volume, out=np.zeros_like(total), where=volume > 0)
+
+
+# --- applications: compatible states and interpolation (Sec. 5.2) -------------------------
+
+# Options of the untangler (compatible_state, fit_cage) besides the solver's.
+_UNTANGLE_OPTIONS = ("max_outer", "max_inner")
+
+
+class CompatibleState:
+    """A tet state compatible with a mesh or cage: positions (#V, 3) flip-free; stats: status,
+    iterations, seconds, inverted, min_det, message (and residual for a cage fit); residual:
+    (#P, 3) targets minus the fitted embedded points (cage fit), else None."""
+
+    def __init__(self, positions, stats, residual=None):
+        self.positions = positions
+        self.stats = stats
+        self.residual = residual
+
+    def __repr__(self):
+        return f"CompatibleState({self.stats['status']}, {self.stats['inverted']} inverted)"
+
+
+class MorphResult:
+    """positions: one (#V, 3) array per sample reached; stats: one dict per sample (status,
+    iterations, seconds, inverted, min_det, volume, energy); status and message of the whole
+    sequence ("converged" when every sample was reached); total_seconds."""
+
+    def __init__(self, positions, stats, status, message, total_seconds):
+        self.positions = positions
+        self.stats = stats
+        self.status = status
+        self.message = message
+        self.total_seconds = total_seconds
+
+    @property
+    def ok(self):
+        return self.status == "converged"
+
+    def __repr__(self):
+        return (f"MorphResult({self.status}, {len(self.positions)} samples, "
+                f"{self.total_seconds:.3f} s)")
+
+
+def _split_options(options, names):
+    """(options named in names, the rest)."""
+    own = {k: options.pop(k) for k in list(options) if k in names}
+    return own, options
+
+
+def _untangle_options(own):
+    values = {"max_outer": 60, "max_inner": 400}
+    for name, value in own.items():
+        if not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        values[name] = int(value)
+    return values
+
+
+def _barrier_metric(metric):
+    _metric(metric)
+    if metric not in ("lsd", "imr"):
+        raise ValueError(f"metric {metric!r} has no barrier: a flip-free state needs lsd or imr")
+    return metric
+
+
+def _states(mesh, states, name="states"):
+    """The states as checked (#V, 3) arrays, each flip-free on the tets of mesh."""
+    if not isinstance(mesh, TetMesh):
+        raise ValueError(f"mesh must be a TetMesh, got {type(mesh).__name__}")
+    if not isinstance(states, (list, tuple)) or len(states) < 1:
+        raise ValueError(f"{name} must be a list of (#V, 3) arrays")
+    checked = []
+    for k, state in enumerate(states):
+        X = _points(state, f"state {k}", mesh.num_vertices)
+        q = _native.compute_metrics(mesh._native, X, "stretch")
+        if q["inverted"]:
+            bad = int(np.argmax(np.isinf(_native.compute_metrics(mesh._native, X, "lsd")
+                                         ["tet_energy"])))
+            raise ValueError(f"state {k} is not flip-free on the mesh's tets: {q['inverted']} "
+                             f"inverted or flat tets (first: tet {bad})")
+        checked.append(X)
+    return checked
+
+
+def _anchors(mesh, anchors, states):
+    if anchors is None:
+        return np.zeros(0, dtype=np.int32)
+    idx = _vertex_set(anchors, "anchors", mesh.num_vertices)
+    if len(idx):
+        P = states[0][idx]
+        s = np.linalg.svd(P - P.mean(axis=0), compute_uv=False) if len(idx) >= 3 else [1, 0]
+        if len(idx) < 3 or s[1] <= 1e-9 * max(s[0], 1e-300):
+            raise ValueError("anchors must hold at least three non-collinear vertices to fix the "
+                             "rigid motion (or give none: each result is then aligned rigidly "
+                             "to the blend of the states)")
+    return idx
+
+
+def _sample_stats(mesh, positions, r, metric):
+    q = metrics(mesh, positions, metric)
+    return {"status": r["status"], "message": r["message"], "iterations": r["iterations"],
+            "seconds": r["seconds"], "energy": r["energy"], "inverted": q["inverted"],
+            "min_det": q["min_det"], "volume": q["volume_ratio"] * mesh.volume}
+
+
+def compatible_state(mesh, surface_targets, metric="lsd", **options):
+    """The tet state M_1 of a mesh bind: the first mesh.num_surface_vertices vertices at
+    surface_targets (num_surface_vertices, 3), e.g. a shape key or another object with the same
+    vertices and faces; the interior untangled from the rest positions (Garanzha et al. 2021)
+    and then minimised under `metric` with the surface held, so parts may turn by any angle.
+    options: solver options (max_iterations, ...) and the untangler's max_outer, max_inner.
+    Raises ValueError naming the tets and vertices that stay inverted when no flip-free interior
+    is found (e.g. the target surface intersects itself)."""
+    if not isinstance(mesh, TetMesh):
+        raise ValueError(f"mesh must be a TetMesh, got {type(mesh).__name__}")
+    n = mesh.num_surface_vertices
+    if n < 1:
+        raise ValueError("the mesh has no surface vertices (a cage?): use fit_cage")
+    targets = _points(surface_targets, "surface_targets", n)
+    own, rest = _split_options(dict(options), _UNTANGLE_OPTIONS)
+    untangle = _untangle_options(own)
+    native = _solver_options(rest)
+    r = _native.compatible_state(mesh._native, list(range(n)), targets, _barrier_metric(metric),
+                                 native, untangle["max_outer"], untangle["max_inner"])
+    if not r["ok"]:
+        raise ValueError(f"compatible_state: {r['message']}")
+    q = metrics(mesh, r["positions"], metric)
+    stats = {"status": r["status"], "iterations": r["iterations"], "seconds": r["seconds"],
+             "inverted": q["inverted"], "min_det": q["min_det"], "message": r["message"]}
+    return CompatibleState(r["positions"], stats)
+
+
+def fit_cage(cage, embedding, targets, metric="lsd", data_weight=1e4, **options):
+    """Cage positions fitted flip-free to a target shape given as targets (#P, 3) of the
+    embedded points: the untangler's energy plus a least-squares data term of weight
+    data_weight (relative to the bounding-box diagonal). The fit is soft: .residual (#P, 3) is
+    targets - embedding.apply(positions) and stats["residual"] its largest norm, for the caller
+    to blend in (exact at t = 1). options: max_outer, max_inner."""
+    if not isinstance(cage, TetMesh):
+        raise ValueError(f"cage must be a TetMesh, got {type(cage).__name__}")
+    if not isinstance(embedding, Embedding) or embedding.num_cage_vertices != cage.num_vertices:
+        raise ValueError("embedding must be an Embedding made for this cage")
+    Y = _points(targets, "targets", embedding.num_points)
+    if not (np.isfinite(data_weight) and data_weight > 0):
+        raise ValueError(f"data_weight must be > 0, got {data_weight!r}")
+    own, rest = _split_options(dict(options), _UNTANGLE_OPTIONS)
+    if rest:
+        raise ValueError(f"unknown fit_cage options: {', '.join(rest)}")
+    untangle = _untangle_options(own)
+    r = _native.fit_cage(cage._native, embedding.vertices, embedding.bary, Y,
+                         _barrier_metric(metric), float(data_weight), untangle["max_outer"],
+                         untangle["max_inner"])
+    if not r["ok"]:
+        raise ValueError(f"fit_cage: {r['message']}")
+    q = metrics(cage, r["positions"], metric)
+    stats = {"status": r["status"], "iterations": r["iterations"], "seconds": r["seconds"],
+             "inverted": q["inverted"], "min_det": q["min_det"], "message": r["message"],
+             "residual": r["max_residual"]}
+    return CompatibleState(r["positions"], stats, r["residual"])
+
+
+def interpolate(mesh, states, weights, start=None, anchors=None, metric="lsd", cancel=None,
+                **options):
+    """One K-way blend of flip-free states (a list of K (#V, 3) arrays over mesh's tets) with
+    weights (K,) >= 0: minimises sum_k w_k E_k (Eq. 6 for K = 2) from start (default: the state
+    of largest weight). Anchors go to the blend of their positions in the states; without
+    anchors the result is aligned rigidly to the blend sum_k w_k M_k. Returns a DeformResult."""
+    states = _states(mesh, states)
+    w = np.asarray(weights, dtype=np.float64).ravel()
+    if w.shape != (len(states),) or not np.isfinite(w).all() or (w < 0).any() or w.sum() <= 0:
+        raise ValueError(f"weights must be {len(states)} finite values >= 0, not all zero")
+    X0 = states[int(np.argmax(w))] if start is None else _points(start, "start", mesh.num_vertices)
+    idx = _anchors(mesh, anchors, states)
+    r = _native.interpolate(mesh._native, states, w.tolist(), X0, idx.tolist(), _metric(metric),
+                            _solver_options(options), cancel)
+    if r["status"] == "invalid_input":
+        raise ValueError(r["message"])
+    stats = _sample_stats(mesh, r["positions"], r, metric)
+    quality = metrics(mesh, r["positions"], metric)
+    stats.update({key: quality[key] for key in ("volume_ratio", "stretch", "max_det",
+                                                "max_energy")})
+    stats["targets_reached"] = r["reach_iterations"] > 0
+    return DeformResult(r["positions"], r["positions"], stats, quality["tet_energy"],
+                        r["energy_history"])
+
+
+def morph_sequence(mesh, states, samples, anchors=None, progress=None, cancel=None,
+                   metric="lsd", predictor=True, **options):
+    """The morph through a chain of flip-free states M_0..M_{K-1} (a list of (#V, 3) arrays over
+    mesh's tets) at sorted samples in [0, K-1]: sample s in segment i = floor(s) blends states i
+    and i+1 with t = s - i (Eq. 6); integer samples are the states exactly. Each sample starts
+    from the one before (predicted by extrapolation, cut at the flip bound). progress(i, n)
+    after each sample may return False to stop. A sample that cannot be reached flip-free ends
+    the sequence with a status naming it; the samples before it are kept. Returns MorphResult."""
+    states = _states(mesh, states)
+    if len(states) < 2:
+        raise ValueError("a morph needs at least two states")
+    s = np.asarray(samples, dtype=np.float64).ravel()
+    if s.size == 0 or not np.isfinite(s).all():
+        raise ValueError("samples must be a non-empty list of finite values")
+    if s.min() < 0 or s.max() > len(states) - 1:
+        raise ValueError(f"samples must lie in [0, {len(states) - 1}], got {s.min()}..{s.max()}")
+    if (np.diff(s) <= 0).any():
+        raise ValueError(f"samples must be strictly increasing (sample "
+                         f"{int(np.argmax(np.diff(s) <= 0)) + 1})")
+    idx = _anchors(mesh, anchors, states)
+    r = _native.morph_sequence(mesh._native, states, s.tolist(), idx.tolist(), _metric(metric),
+                               _solver_options(options), bool(predictor), progress, cancel)
+    positions = [sample["positions"] for sample in r["samples"]]
+    stats = [_sample_stats(mesh, X, sample, metric) for X, sample in zip(positions, r["samples"])]
+    return MorphResult(positions, stats, r["status"], r["message"], r["total_seconds"])

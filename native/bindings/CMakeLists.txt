@@ -5,7 +5,8 @@ set(PYBIND11_FINDPYTHON ON)
 find_package(Python 3.7 REQUIRED COMPONENTS Interpreter Development.Module)
 find_package(pybind11 2.6 CONFIG REQUIRED)
 
-pybind11_add_module(_native module.cpp bind_mesh.cpp bind_solver.cpp bind_meshing.cpp)
+pybind11_add_module(_native module.cpp bind_mesh.cpp bind_solver.cpp bind_meshing.cpp
+                    bind_applications.cpp)
 target_link_libraries(_native PRIVATE tetdeform)
 target_compile_options(_native PRIVATE -Wall -Wextra)
 set_target_properties(_native PROPERTIES

@@ -10,11 +10,6 @@ namespace tetdeform::python {
 
 namespace {
 
-// A flag another Python thread sets to stop a running solve (the solver polls it each iteration).
-struct CancelToken {
-  std::atomic<bool> flag{false};
-};
-
 const char* linearSolverName(LinearSolver s) {
   switch (s) {
     case LinearSolver::Cholesky:
@@ -35,51 +30,6 @@ LinearSolver linearSolverFromName(const std::string& name) {
 }
 
 const char* modeName(SolverMode m) { return m == SolverMode::Paper ? "paper" : "newton"; }
-
-// Runs the Python progress callback from the solving thread. A Python exception in the callback
-// stops the solve and is raised again once the solver has returned.
-class ProgressBridge {
- public:
-  explicit ProgressBridge(py::object callback) : callback_(std::move(callback)) {}
-
-  bool operator()(int iteration, double energy) {
-    py::gil_scoped_acquire gil;
-    try {
-      py::object keep_going = callback_(iteration, energy);
-      return keep_going.is_none() || keep_going.cast<bool>();
-    } catch (py::error_already_set& e) {
-      error_ = std::make_unique<py::error_already_set>(std::move(e));
-      return false;
-    }
-  }
-
-  void rethrow() {
-    if (error_) throw std::move(*error_);
-  }
-
- private:
-  py::object callback_;
-  std::unique_ptr<py::error_already_set> error_;
-};
-
-py::dict resultDict(SolveResult&& r) {
-  py::dict d;
-  d["positions"] = std::move(r.positions);
-  d["status"] = statusName(r.status);
-  d["message"] = r.message;
-  d["iterations"] = r.iterations;
-  d["cg_iterations"] = r.cg_iterations;
-  d["reach_iterations"] = r.reach_iterations;
-  d["energy"] = r.energy;
-  d["handle_error"] = r.handle_error;
-  d["energy_history"] = Eigen::VectorXd(
-      Eigen::Map<const Eigen::VectorXd>(r.energy_history.data(), r.energy_history.size()));
-  d["element_seconds"] = r.element_seconds;
-  d["solve_seconds"] = r.solve_seconds;
-  d["seconds"] = r.total_seconds;
-  d["linear_solver"] = r.linear_solver;
-  return d;
-}
 
 void bindConstraints(py::module_& m) {
   py::class_<Constraints>(m, "Constraints",
@@ -154,6 +104,25 @@ void bindOptions(py::module_& m) {
 }
 
 }  // namespace
+
+py::dict resultDict(SolveResult&& r) {
+  py::dict d;
+  d["positions"] = std::move(r.positions);
+  d["status"] = statusName(r.status);
+  d["message"] = r.message;
+  d["iterations"] = r.iterations;
+  d["cg_iterations"] = r.cg_iterations;
+  d["reach_iterations"] = r.reach_iterations;
+  d["energy"] = r.energy;
+  d["handle_error"] = r.handle_error;
+  d["energy_history"] = Eigen::VectorXd(
+      Eigen::Map<const Eigen::VectorXd>(r.energy_history.data(), r.energy_history.size()));
+  d["element_seconds"] = r.element_seconds;
+  d["solve_seconds"] = r.solve_seconds;
+  d["seconds"] = r.total_seconds;
+  d["linear_solver"] = r.linear_solver;
+  return d;
+}
 
 void bindSolver(py::module_& m) {
   py::class_<CancelToken>(m, "CancelToken",

@@ -5,9 +5,12 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
+#include <atomic>
+#include <memory>
 #include <vector>
 
 #include "tetdeform/constraints.h"
+#include "tetdeform/solver.h"
 #include "tetdeform/types.h"
 
 namespace tetdeform::python {
@@ -22,6 +25,42 @@ using IndexArray = py::array_t<int, py::array::c_style | py::array::forcecast>;
 void bindMesh(py::module_& m);
 void bindSolver(py::module_& m);
 void bindMeshing(py::module_& m);
+void bindApplications(py::module_& m);
+
+// A flag another Python thread sets to stop a running solve (the solver polls it each iteration).
+struct CancelToken {
+  std::atomic<bool> flag{false};
+};
+
+// Runs the Python progress callback from the solving thread. A Python exception in the callback
+// stops the solve and is raised again once the solver has returned.
+class ProgressBridge {
+ public:
+  explicit ProgressBridge(py::object callback) : callback_(std::move(callback)) {}
+
+  template <class... Args>
+  bool operator()(Args... args) {
+    py::gil_scoped_acquire gil;
+    try {
+      py::object keep_going = callback_(args...);
+      return keep_going.is_none() || keep_going.cast<bool>();
+    } catch (py::error_already_set& e) {
+      error_ = std::make_unique<py::error_already_set>(std::move(e));
+      return false;
+    }
+  }
+
+  void rethrow() {
+    if (error_) throw std::move(*error_);
+  }
+
+ private:
+  py::object callback_;
+  std::unique_ptr<py::error_already_set> error_;
+};
+
+// The solver's figures of a result as a dict, positions moved in.
+py::dict resultDict(SolveResult&& r);
 
 // The entries of a 1-D index array. Throws std::invalid_argument on another shape.
 std::vector<int> toIndices(const IndexArray& a, const char* what);

@@ -53,4 +53,5 @@ PYBIND11_MODULE(_native, m) {
   tetdeform::python::bindMesh(m);
   tetdeform::python::bindSolver(m);
   tetdeform::python::bindMeshing(m);
+  tetdeform::python::bindApplications(m);
 }
