@@ -54,4 +54,5 @@ PYBIND11_MODULE(_native, m) {
   tetdeform::python::bindSolver(m);
   tetdeform::python::bindMeshing(m);
   tetdeform::python::bindApplications(m);
+  tetdeform::python::bindTransfer(m);
 }

@@ -147,7 +147,9 @@ std::vector<CoordinatePin> rigidPins(const Points& X) {
   return {{a, 0}, {a, 1}, {a, 2}, {b, (skip + 1) % 3}, {b, (skip + 2) % 3}, {c, third}};
 }
 
-void alignRigidly(Points& X, const Points& reference, const std::vector<double>& w) {
+Mat4 rigidFit(const Points& X, const Points& reference, const std::vector<double>& w) {
+  if (reference.rows() != X.rows() || static_cast<Eigen::Index>(w.size()) != X.rows())
+    throw std::invalid_argument("rigidFit: X, reference and the weights differ in size");
   double W = 0.0;
   Vec3 cx = Vec3::Zero(), cr = Vec3::Zero();
   for (int v = 0; v < X.rows(); ++v) {
@@ -163,9 +165,16 @@ void alignRigidly(Points& X, const Points& reference, const std::vector<double>&
   Eigen::JacobiSVD<Mat3> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Mat3 D = Mat3::Identity();
   D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1.0 : 1.0;
-  const Mat3 R = svd.matrixV() * D * svd.matrixU().transpose();
-  for (int v = 0; v < X.rows(); ++v)
-    X.row(v) = (R * (X.row(v).transpose() - cx) + cr).transpose();
+  Mat4 fit = Mat4::Identity();
+  fit.topLeftCorner<3, 3>() = svd.matrixV() * D * svd.matrixU().transpose();
+  fit.topRightCorner<3, 1>() = cr - fit.topLeftCorner<3, 3>() * cx;
+  return fit;
+}
+
+void alignRigidly(Points& X, const Points& reference, const std::vector<double>& w) {
+  const Mat4 fit = rigidFit(X, reference, w);
+  X = ((X * fit.topLeftCorner<3, 3>().transpose()).rowwise() +
+       fit.topRightCorner<3, 1>().transpose()).eval();
 }
 
 std::vector<double> vertexVolumes(const TetMesh& mesh) {

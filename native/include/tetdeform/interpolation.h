@@ -37,8 +37,11 @@ Points blendPositions(const std::vector<Points>& states, const std::vector<doubl
 // axes chosen for the best-conditioned elimination of the three rotations.
 std::vector<CoordinatePin> rigidPins(const Points& X);
 
-// Moves X (#V by 3) by the rigid motion that best fits it to reference (#V by 3), weighting
-// vertex v by vertex_weights[v] (Kabsch).
+// The rigid motion (4x4) that best fits X (#V by 3) onto reference (#V by 3), weighting vertex
+// v by vertex_weights[v] (Kabsch).
+Mat4 rigidFit(const Points& X, const Points& reference, const std::vector<double>& vertex_weights);
+
+// Moves X by rigidFit(X, reference, vertex_weights).
 void alignRigidly(Points& X, const Points& reference, const std::vector<double>& vertex_weights);
 
 // Each vertex's share of the rest volume (a quarter of each of its tets), #V values.

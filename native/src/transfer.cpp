@@ -1,0 +1,96 @@
+#include "tetdeform/transfer.h"
+
+#include <Eigen/Geometry>
+#include <Eigen/SVD>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "tetdeform/interpolation.h"
+
+namespace tetdeform {
+
+namespace {
+
+// The polar factors G = R S (R a rotation, S symmetric positive definite) of det G > 0.
+void polar(const Mat3& G, Mat3& R, Mat3& S) {
+  Eigen::JacobiSVD<Mat3> svd(G, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  R = svd.matrixU() * svd.matrixV().transpose();
+  S = svd.matrixV() * svd.singularValues().asDiagonal() * svd.matrixV().transpose();
+}
+
+double rotationDegrees(const Mat3& G) {
+  Mat3 R, S;
+  polar(G, R, S);
+  return Eigen::AngleAxisd(R).angle() * 180.0 / M_PI;
+}
+
+}  // namespace
+
+std::vector<Mat3> deformationGradients(const TetMesh& mesh, const Points& deformed) {
+  if (deformed.rows() != mesh.numVertices())
+    throw std::invalid_argument("deformationGradients: " + std::to_string(deformed.rows()) +
+                                " positions for " + std::to_string(mesh.numVertices()) +
+                                " vertices");
+  std::vector<Mat3> G(mesh.numTets());
+  for (int t = 0; t < mesh.numTets(); ++t) {
+    G[t] = edgeMatrix(deformed, mesh.tets(), t) * mesh.restInverse(t);
+    if (!(G[t].determinant() > 0.0))
+      throw std::invalid_argument("the deformed source is not flip-free: tet " +
+                                  std::to_string(t) + " is inverted or flat");
+  }
+  return G;
+}
+
+Mat3 partialGradient(const Mat3& G, double t) {
+  Mat3 R, S;
+  polar(G, R, S);
+  const Eigen::AngleAxisd turn(R);
+  const Mat3 partial_turn = Eigen::AngleAxisd(t * turn.angle(), turn.axis()).toRotationMatrix();
+  return partial_turn * ((1.0 - t) * Mat3::Identity() + t * S);
+}
+
+SolveResult transfer(const TetMesh& target, const std::vector<Mat3>& G,
+                     const std::vector<int>& anchors, const Points& reference,
+                     const TransferOptions& opt) {
+  if (static_cast<int>(G.size()) != target.numTets())
+    throw std::invalid_argument("transfer: " + std::to_string(G.size()) + " gradients for " +
+                                std::to_string(target.numTets()) + " target tets");
+  if (anchors.empty() && reference.rows() != target.numVertices())
+    throw std::invalid_argument("transfer: the reference must have one row per target vertex");
+  double turn = 0.0;
+  for (const Mat3& g : G) turn = std::max(turn, rotationDegrees(g));
+  const int steps = std::max(1, static_cast<int>(std::ceil(turn / opt.max_step_degrees)));
+
+  Points X = target.rest();
+  SolveResult r;
+  int iterations = 0;
+  double seconds = 0.0;
+  for (int k = 1; k <= steps; ++k) {
+    std::vector<Mat3> U(G.size());
+    for (size_t e = 0; e < G.size(); ++e) U[e] = partialGradient(G[e], double(k) / steps);
+    const Objective objective(target, scaledDeformationTerms(target, U), opt.metric);
+    Constraints c;
+    if (anchors.empty())
+      c.addCoordinatePins(rigidPins(X));
+    else
+      c.addAnchors(anchors, target.rest());
+    r = solve(objective, c, X, opt.solver);
+    iterations += r.iterations;
+    seconds += r.total_seconds;
+    const bool usable = r.status == Status::Converged || r.status == Status::IterationLimit ||
+                        r.status == Status::TimeLimit;
+    if (!usable) {
+      r.message = "step " + std::to_string(k) + " of " + std::to_string(steps) + ": " + r.message;
+      break;
+    }
+    X = r.positions;
+  }
+  if (anchors.empty() && r.status != Status::InvalidInput)
+    alignRigidly(r.positions, reference, vertexVolumes(target));
+  r.iterations = iterations;
+  r.total_seconds = seconds;
+  return r;
+}
+
+}  // namespace tetdeform

@@ -1,0 +1,125 @@
+"""Deformation transfer (Sec. 5.3, Eq. 7, the paper's Fig. 7) on bars: compatible targets of
+other thickness, an identical copy, and a differently tetrahedralized bar by overlap."""
+import numpy as np
+import pytest
+
+import tetdeform as td
+from conftest import bend_transform
+
+LENGTH = 4.0
+
+
+def twist_transform(degrees, width=1.0, length=LENGTH):
+    a = np.radians(degrees)
+    c, s = np.cos(a), np.sin(a)
+    m = np.eye(4)
+    m[:3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
+    centre = np.array([width / 2, width / 2, 0.0])
+    m[:3, 3] = centre - m[:3, :3] @ centre
+    return m
+
+
+@pytest.fixture(scope="module")
+def source():
+    """The 1 x 1 x 4 bar bent 90 degrees and twisted 180, bottom anchored, top the handle."""
+    mesh = td.bar((4, 4, 16), (1.0, 1.0, LENGTH))
+    z = mesh.vertices[:, 2]
+    bottom, top = np.flatnonzero(z < 1e-9), np.flatnonzero(z > LENGTH - 1e-9)
+    edits = {}
+    for name, transform in (("bend", bend_transform(LENGTH, 90)), ("twist", twist_transform(180))):
+        result = td.deform(mesh, bottom, top, transform)
+        assert result.ok and result.stats["inverted"] == 0
+        edits[name] = result.positions
+    return mesh, bottom, top, edits
+
+
+def tip_turn(rest, deformed, top):
+    """Degrees the top face turned: the rotation that best maps its rest points to deformed."""
+    P, Q = rest[top] - rest[top].mean(axis=0), deformed[top] - deformed[top].mean(axis=0)
+    U, _, Vt = np.linalg.svd(P.T @ Q)
+    R = (U @ np.diag([1, 1, np.sign(np.linalg.det(U @ Vt))]) @ Vt).T
+    return np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1)))
+
+
+def twist_turn(rest, deformed):
+    """Degrees the top turned about the bar's axis, unwrapped level by level from the bottom
+    (a rotation angle alone cannot tell 200 degrees from 160)."""
+    levels = np.unique(np.round(rest[:, 2], 9))
+    angles = []
+    for z in levels:
+        ring = np.flatnonzero(np.abs(rest[:, 2] - z) < 1e-9)
+        if len(ring) < 4:  # a TetGen interior vertex alone at its height
+            continue
+        P = rest[ring, :2] - rest[ring, :2].mean(axis=0)
+        Q = deformed[ring, :2] - deformed[ring, :2].mean(axis=0)
+        angles.append(np.arctan2(np.cross(P, Q).sum(), (P * Q).sum()))
+    return np.degrees(np.unwrap(angles)[-1])
+
+
+def scaled_bar(mesh, thickness):
+    """The same tets with the cross-section scaled about the axis (a compatible target)."""
+    V = mesh.vertices.copy()
+    V[:, :2] = 0.5 + thickness * (V[:, :2] - 0.5)
+    return td.TetMesh(V, mesh.tets)
+
+
+def turn(edit, rest, deformed, top):
+    return tip_turn(rest, deformed, top) if edit == "bend" else twist_turn(rest, deformed)
+
+
+@pytest.mark.parametrize("edit", ["bend", "twist"])
+def test_thicker_turns_less_thinner_more(source, edit):
+    mesh, bottom, top, edits = source
+    turns = {}
+    for thickness in (0.67, 1.0, 1.5):
+        target = scaled_bar(mesh, thickness)
+        result = td.transfer(mesh, edits[edit], target, anchors=bottom)
+        assert result.ok and result.stats["inverted"] == 0
+        turns[thickness] = turn(edit, target.vertices, result.positions, top)
+    print(edit, {k: round(v, 2) for k, v in turns.items()},
+          "source", round(turn(edit, mesh.vertices, edits[edit], top), 2))
+    assert turns[1.5] < turns[1.0] < turns[0.67]
+
+
+def test_identical_copy_reproduces_the_source(source):
+    mesh, bottom, _top, edits = source
+    copy = td.TetMesh(mesh.vertices, mesh.tets)
+    for edit in ("bend", "twist"):
+        with_anchors = td.transfer(mesh, edits[edit], copy, anchors=bottom)
+        assert np.abs(with_anchors.positions - edits[edit]).max() < 1e-6
+        free = td.transfer(mesh, edits[edit], copy)  # no anchors: moved as the source moved
+        assert free.stats["inverted"] == 0
+        assert np.abs(free.positions - edits[edit]).max() < 1e-5
+
+
+def test_overlap_with_other_tets(source):
+    mesh, _bottom, top, edits = source
+    faces = td.boundary_faces(mesh.tets)
+    used = np.unique(faces)
+    remap = np.zeros(mesh.num_vertices, dtype=np.int32)
+    remap[used] = np.arange(len(used))
+    other = td.tetrahedralize(mesh.vertices[used], remap[faces], max_volume=0.004)
+    assert other.num_tets != mesh.num_tets
+    z = other.vertices[:, 2]
+    bottom, other_top = np.flatnonzero(z < 1e-9), np.flatnonzero(z > LENGTH - 1e-9)
+    for edit in ("bend", "twist"):
+        result = td.transfer(mesh, edits[edit], other, anchors=bottom,
+                             correspondence="overlap")
+        assert result.ok and result.stats["inverted"] == 0 and result.stats["unmatched"] == 0
+        source_turn = turn(edit, mesh.vertices, edits[edit], top)
+        other_turn = turn(edit, other.vertices, result.positions, other_top)
+        print(edit, "overlap tip turn", round(other_turn, 2), "source", round(source_turn, 2))
+        assert abs(other_turn - source_turn) < 0.01 * source_turn
+
+
+def test_errors(source):
+    mesh, bottom, _top, edits = source
+    other = td.bar((2, 2, 8), (1.0, 1.0, LENGTH))
+    with pytest.raises(ValueError, match="same tets"):
+        td.transfer(mesh, edits["bend"], other)
+    with pytest.raises(ValueError, match="correspondence"):
+        td.transfer(mesh, edits["bend"], mesh, correspondence="nearest")
+    flipped = edits["bend"].copy()
+    flipped[:, 0] *= -1
+    with pytest.raises(ValueError, match="inverted"):
+        td.transfer(mesh, flipped, mesh, anchors=bottom)
