@@ -84,8 +84,11 @@ def bar_bend_matrix(obj, degrees):
     """World matrix that carries the bar's top centre along a circular bend of the centreline
     (length kept) and turns the top face with it."""
     angle = math.radians(degrees)
-    radius = BAR_SIZE[2] / angle
-    end = Vector((radius * (1 - math.cos(angle)), 0.0, radius * math.sin(angle)))
+    if angle == 0:
+        end = Vector((0.0, 0.0, BAR_SIZE[2]))
+    else:
+        radius = BAR_SIZE[2] / angle
+        end = Vector((radius * (1 - math.cos(angle)), 0.0, radius * math.sin(angle)))
     return obj.matrix_world @ Matrix.Translation(end) @ Matrix.Rotation(angle, 4, 'Y')
 
 
@@ -102,6 +105,15 @@ def bar_scene(location=(0.0, 0.0, 0.0), degrees=90.0):
     empty = add_handle(bar, "Top")
     empty.matrix_world = bar_bend_matrix(bar, degrees)
     return bar, empty
+
+
+def key_bend(bar, empty, frames, degrees=90.0):
+    """Keys the Empty on each of the frames (a list) along the bend, from rest on the first
+    frame to `degrees` on the last: an animation for Bake Handles."""
+    for number, frame in enumerate(frames):
+        empty.matrix_world = bar_bend_matrix(bar, degrees * number / max(len(frames) - 1, 1))
+        empty.keyframe_insert("location", frame=frame)
+        empty.keyframe_insert("rotation_euler", frame=frame)
 
 
 def suzanne_scene(location=(0.0, 0.0, 0.0), scale=1.0):

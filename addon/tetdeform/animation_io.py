@@ -1,0 +1,299 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Blender I/O shared by Bake Handles and Morph: sequences of shape keys the add-on owns (by
+name), keyed or driven in bulk, the PC2 point cache and the Mesh Cache modifier reading it, the
+evaluated mesh, and the modal runner of worker-thread jobs (progress bar, Esc)."""
+import os
+import re
+import struct
+
+import bpy
+import numpy as np
+
+from . import operators
+
+_CONSTANT = 0  # index of 'CONSTANT' in Keyframe.interpolation (foreach_set takes the index)
+PC2_MAGIC = b"POINTCACHE2\0"
+_PC2_HEADER = struct.Struct("<12siiffi")  # magic, version, points, start, sample rate, samples
+
+
+# --- shape keys the add-on owns --------------------------------------------------------------
+
+def key_name(prefix, number, digits):
+    return f"{prefix} {number:0{digits}d}"
+
+
+def owned_keys(obj, prefix):
+    """Names of obj's shape keys named '<prefix> <number>': the ones a bake or morph wrote."""
+    keys = obj.data.shape_keys
+    if keys is None:
+        return []
+    pattern = re.compile(re.escape(prefix) + r" -?\d+")
+    return [k.name for k in keys.key_blocks if pattern.fullmatch(k.name)]
+
+
+def _value_path(name):
+    return f'key_blocks["{bpy.utils.escape_identifier(name)}"].value'
+
+
+def remove_keys(obj, names):
+    """Removes the shape keys `names` with their F-curves and drivers; other keys stay."""
+    keys = obj.data.shape_keys
+    if keys is None or not names:
+        return
+    paths = {_value_path(name) for name in names}
+    animation = keys.animation_data
+    if animation is not None:
+        for curves in ((animation.action.fcurves if animation.action else None),
+                       animation.drivers):
+            if curves is None:
+                continue
+            for curve in [c for c in curves if c.data_path in paths]:
+                curves.remove(curve)
+    for name in names:
+        obj.shape_key_remove(keys.key_blocks[name])
+
+
+def add_keys(obj, names, positions):
+    """New shape keys `names` relative to Basis holding positions[i] (#V, 3) each."""
+    if obj.data.shape_keys is None:
+        obj.shape_key_add(name="Basis", from_mix=False)
+    basis = obj.data.shape_keys.reference_key
+    made = []
+    for name, points in zip(names, positions):
+        key = obj.shape_key_add(name=name, from_mix=False)
+        key.relative_key = basis
+        key.data.foreach_set("co", np.ascontiguousarray(points, dtype=np.float32).ravel())
+        key.value = 0.0
+        made.append(key)
+    obj.data.update()
+    return made
+
+
+def _action(id_data):
+    animation = id_data.animation_data or id_data.animation_data_create()
+    if animation.action is None:
+        animation.action = bpy.data.actions.new(f"{id_data.name}Action")
+    return animation.action
+
+
+def key_frames(obj, names, frames):
+    """Keys the values of shape keys names[i] so that exactly one of them is 1 at each frame:
+    names[i] at frames[i] (and the first before, the last after the range), CONSTANT
+    interpolation. The keyframes are inserted in bulk, three (or two) per key."""
+    action = _action(obj.data.shape_keys)
+    last = len(names) - 1
+    for i, (name, frame) in enumerate(zip(names, frames)):
+        points = [(frame, 1.0)]
+        if i > 0:
+            points.insert(0, (frames[i - 1], 0.0))
+        if i < last:
+            points.append((frames[i + 1], 0.0))
+        curve = action.fcurves.new(_value_path(name), action_group="TetDeform")
+        curve.keyframe_points.add(len(points))
+        curve.keyframe_points.foreach_set("co", np.ravel(points).astype(np.float32))
+        curve.keyframe_points.foreach_set("interpolation", [_CONSTANT] * len(points))
+        curve.update()
+
+
+def drive_keys(obj, names, property_name, centres, width):
+    """Drives shape keys names[i] by the object's custom property `property_name` (clamped to
+    0..1): a hat of half-width `width` around centres[i], so that neighbouring keys crossfade
+    linearly and the key of a centre is exactly 1 there. Simple expressions (no Python), so the
+    drivers run in files opened without Auto Run Python Scripts."""
+    keys = obj.data.shape_keys
+    for name, centre in zip(names, centres):
+        curve = keys.key_blocks[name].driver_add("value")
+        driver = curve.driver
+        driver.type = 'SCRIPTED'
+        variable = driver.variables.new()
+        variable.name = "u"
+        variable.type = 'SINGLE_PROP'
+        target = variable.targets[0]
+        target.id_type = 'OBJECT'
+        target.id = obj
+        target.data_path = f'["{bpy.utils.escape_identifier(property_name)}"]'
+        driver.expression = f"max(0, 1 - abs(min(max(u, 0), 1) - {centre!r}) / {width!r})"
+        for modifier in list(curve.modifiers):  # driver_add puts a Generator on a new curve
+            curve.modifiers.remove(modifier)
+
+
+# --- point cache ---------------------------------------------------------------------------
+
+def write_pc2(path, frames, start_frame, sample_rate=1.0):
+    """Writes frames (a list of (#V, 3) arrays) as a PC2 point cache."""
+    count = len(frames[0]) if frames else 0
+    folder = os.path.dirname(path)
+    if folder:
+        os.makedirs(folder, exist_ok=True)
+    with open(path, "wb") as f:
+        f.write(_PC2_HEADER.pack(PC2_MAGIC, 1, count, float(start_frame), float(sample_rate),
+                                 len(frames)))
+        for points in frames:
+            f.write(np.ascontiguousarray(points, dtype="<f4").tobytes())
+
+
+def read_pc2(path):
+    """(start frame, sample rate, (#samples, #V, 3) float32) of a PC2 file."""
+    with open(path, "rb") as f:
+        magic, version, count, start, rate, samples = _PC2_HEADER.unpack(f.read(_PC2_HEADER.size))
+        if magic != PC2_MAGIC or version != 1:
+            raise ValueError(f"{path} is not a PC2 point cache")
+        data = np.fromfile(f, dtype="<f4", count=samples * count * 3)
+    return start, rate, data.reshape(samples, count, 3)
+
+
+def attach_mesh_cache(context, obj, name, path, frame_start):
+    """obj's Mesh Cache modifier `name` (made if missing, first in the stack) playing the PC2
+    file at path from frame_start, frame by frame."""
+    modifier = obj.modifiers.get(name)
+    if modifier is None or modifier.type != 'MESH_CACHE':
+        modifier = obj.modifiers.new(name, 'MESH_CACHE')
+    modifier.cache_format = 'PC2'
+    modifier.filepath = path
+    modifier.time_mode = 'FRAME'
+    modifier.play_mode = 'SCENE'
+    modifier.frame_start = frame_start
+    modifier.frame_scale = 1.0
+    modifier.deform_mode = 'OVERWRITE'
+    modifier.forward_axis, modifier.up_axis = 'POS_Y', 'POS_Z'  # the file is in object space
+    if obj.modifiers[0] != modifier:
+        with context.temp_override(object=obj, active_object=obj):
+            bpy.ops.object.modifier_move_to_index(modifier=modifier.name, index=0)
+    return modifier
+
+
+def remove_modifier(obj, name, kind):
+    modifier = obj.modifiers.get(name)
+    if modifier is not None and modifier.type == kind:
+        obj.modifiers.remove(modifier)
+
+
+# --- reading back --------------------------------------------------------------------------
+
+def evaluated_positions(context, obj):
+    """(#V, 3) object-space positions of obj as evaluated (keys, drivers, modifiers)."""
+    mesh = obj.evaluated_get(context.evaluated_depsgraph_get()).data
+    co = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
+    mesh.vertices.foreach_get("co", co)
+    return co.reshape(-1, 3).astype(np.float64)
+
+
+# --- registration --------------------------------------------------------------------------
+
+def registration(classes, attribute, settings_type):
+    """(register, unregister) of a module's classes, with its settings as Object.<attribute>."""
+    def register():
+        for cls in classes:
+            bpy.utils.register_class(cls)
+        setattr(bpy.types.Object, attribute, bpy.props.PointerProperty(type=settings_type))
+
+    def unregister():
+        delattr(bpy.types.Object, attribute)
+        for cls in reversed(classes):
+            bpy.utils.unregister_class(cls)
+    return register, unregister
+
+
+# --- running jobs ---------------------------------------------------------------------------
+
+class ModalJobs:
+    """Mixin of an operator that runs a run object: a sequence of worker-thread jobs
+    (operators.SolveJob or anything with start/done/cancel/outcome/iteration) prepared and
+    applied on Blender's main thread. The run supplies:
+
+        next_job()           the next started job, or None when there is nothing left
+        accept(outcome)      takes a finished job's outcome (may raise)
+        progress()           a number for the progress bar, 0..run.total
+        finish()             writes what was accepted; returns (level, message) reports
+        abort()              on Esc or an error: puts back what the run changed meanwhile
+        cancel_message       reported on Esc
+
+    execute() runs it synchronously (scripts, background); invoke() modally with Esc."""
+
+    _errors = (operators.UserError, ValueError, RuntimeError)
+
+    def make_run(self, context):  # implemented by the operator
+        raise NotImplementedError
+
+    def _report_all(self, reports):
+        for level, message in reports:
+            self.report({level}, message)
+        return {'FINISHED'}
+
+    def execute(self, context):
+        wm = context.window_manager
+        try:
+            run = self.make_run(context)
+        except self._errors as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        wm.progress_begin(0, run.total)
+        try:
+            job = run.next_job()
+            while job is not None:
+                wm.progress_update(run.progress())
+                run.accept(job.outcome())
+                job = run.next_job()
+            return self._report_all(run.finish())
+        except self._errors as error:
+            run.abort()
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        finally:
+            wm.progress_end()
+
+    def invoke(self, context, _event):
+        if context.window is None:
+            return self.execute(context)
+        try:
+            self._run = self.make_run(context)
+        except self._errors as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        try:
+            self._job = self._run.next_job()
+        except self._errors as error:
+            self._run.abort()
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        if self._job is None:
+            return self._report_all(self._run.finish())
+        wm = context.window_manager
+        wm.progress_begin(0, self._run.total)
+        self._timer = wm.event_timer_add(0.02, window=context.window)
+        wm.modal_handler_add(self)
+        context.workspace.status_text_set(f"{self.bl_label}: running... Esc to cancel")
+        return {'RUNNING_MODAL'}
+
+    def _end(self, context):
+        wm = context.window_manager
+        wm.event_timer_remove(self._timer)
+        wm.progress_end()
+        context.workspace.status_text_set(None)
+
+    def modal(self, context, event):
+        if event.type == 'ESC':
+            self._job.cancel()
+            self._end(context)
+            self._run.abort()
+            self.report({'WARNING'}, self._run.cancel_message)
+            return {'CANCELLED'}
+        if event.type == 'TIMER':
+            context.window_manager.progress_update(self._run.progress())
+            if self._job.done:
+                return self._step(context)
+        return {'PASS_THROUGH'} if event.type in operators._NAVIGATION else {'RUNNING_MODAL'}
+
+    def _step(self, context):
+        try:
+            self._run.accept(self._job.outcome())
+            self._job = self._run.next_job()
+            if self._job is not None:
+                return {'RUNNING_MODAL'}
+            self._end(context)
+            return self._report_all(self._run.finish())
+        except self._errors as error:
+            self._end(context)
+            self._run.abort()
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}

@@ -1,0 +1,282 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Bake Handles: the animator keys the handle controls; Bake solves every frame of a range,
+each warm-started from the frame before, and writes the frames as shape keys keyed one per
+frame, or as a PC2 point cache played by a Mesh Cache modifier. Settings: Object.tetdeform_bake.
+"""
+import time
+
+import bpy
+import numpy as np
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
+from bpy.types import Operator, Panel, PropertyGroup
+
+from . import animation_io, operators, ui
+
+DEFAULT_PREFIX = "TetDeform Bake"
+# Output AUTO writes a point cache past these: each shape key holds the whole mesh (12 bytes a
+# vertex, in memory and in the .blend), and hundreds of keys make the shape key list unusable.
+AUTO_MAX_FRAMES = 250
+AUTO_MAX_POINTS = 5_000_000  # frames x vertices, 60 MB of keys
+
+
+class TetDeformBakeSettings(PropertyGroup):
+    use_scene_range: BoolProperty(name="Scene Range", default=True,
+                                  description="Bake the scene's frame range")
+    frame_start: IntProperty(name="Start", default=1, description="First frame to bake")
+    frame_end: IntProperty(name="End", default=250, description="Last frame to bake")
+    output: EnumProperty(
+        name="Output", default='AUTO',
+        items=(('AUTO', "Auto", "Shape keys for short ranges and light meshes, a point cache "
+                "past 250 frames or 5 million frame vertices"),
+               ('KEYS', "Shape Keys", "One shape key per frame, keyed so that one is on at each "
+                "frame; they add to the object's other shape keys"),
+               ('POINT_CACHE', "Point Cache", "A .pc2 file played by a Mesh Cache modifier: "
+                "light .blend files for long ranges and dense meshes")))
+    key_prefix: StringProperty(
+        name="Key Prefix", default=DEFAULT_PREFIX,
+        description="Names of the frame keys ('<prefix> 0001') and of the Mesh Cache modifier; "
+                    "baking again replaces them")
+    cache_file: StringProperty(
+        name="Cache File", default="", subtype='FILE_PATH',
+        description="The .pc2 file to write (empty: '<object name>.pc2' next to the .blend)")
+    # --- the last bake, shown in the panel ---
+    has_stats: BoolProperty(default=False)
+    stat_frames: IntProperty(name="Frames")
+    stat_output: StringProperty(name="Output")
+    stat_seconds: FloatProperty(name="Time")
+    stat_iterations: IntProperty(name="Iterations")
+    stat_min_det: FloatProperty(name="Min det J", precision=5)
+    stat_inverted: IntProperty(name="Inverted Tets")
+
+
+def frame_range(context, settings):
+    if settings.use_scene_range:
+        return context.scene.frame_start, context.scene.frame_end
+    return settings.frame_start, settings.frame_end
+
+
+def cache_path(obj, settings):
+    """(path as stored in the modifier, absolute path) of the point cache."""
+    path = settings.cache_file or f"//{bpy.path.clean_name(obj.name)}.pc2"
+    if path.startswith("//") and not bpy.data.filepath:
+        raise operators.UserError("The point cache goes next to the .blend file: save the file "
+                                  "first, or set an absolute Cache File")
+    return path, bpy.path.abspath(path)
+
+
+def resolve_output(settings, frames, vertices):
+    if settings.output != 'AUTO':
+        return settings.output
+    big = frames > AUTO_MAX_FRAMES or frames * vertices > AUTO_MAX_POINTS
+    return 'POINT_CACHE' if big else 'KEYS'
+
+
+def remove_bake(obj, prefix):
+    """Removes what a bake with this prefix wrote: its frame keys (and their F-curves) and its
+    Mesh Cache modifier. The object's other keys, modifiers and the mesh stay."""
+    animation_io.remove_keys(obj, animation_io.owned_keys(obj, prefix))
+    animation_io.remove_modifier(obj, prefix, 'MESH_CACHE')
+
+
+def _unreached(frame, result):
+    """Why frame's result is refused, in words."""
+    stats, options = result.stats, result.problem.options
+    short = f"the handles stopped {stats['handle_error']:.3g} short"
+    if stats["status"] == "iteration_limit":
+        return (f"Frame {frame} was not reached within Max Iterations ({options.max_iterations}): "
+                f"{short}. Raise Max Iterations under Advanced, or key the controls closer to "
+                "the frame before")
+    if stats["status"] == "time_limit":
+        return (f"Frame {frame} was not reached within the Time Limit "
+                f"({options.time_limit_seconds:g} s): {short}. Raise the Time Limit under "
+                "Advanced (0: no limit)")
+    return (f"Frame {frame} cannot be reached without inverting a tet ({stats['message'] or short}"
+            f"). Key the controls closer to the frame before, anchor fewer vertices or bind with "
+            "more tets")
+
+
+class BakeRun:
+    """The frames of one bake, solved one after the other (see animation_io.ModalJobs)."""
+
+    def __init__(self, context, obj):
+        settings = obj.tetdeform_bake
+        if not settings.key_prefix.strip():
+            raise operators.UserError("Give the bake a Key Prefix")
+        first, last = frame_range(context, settings)
+        if last < first:
+            raise operators.UserError(f"The frame range {first}..{last} is empty: the end must "
+                                      "not come before the start")
+        self.context, self.scene, self.object_name = context, context.scene, obj.name
+        self.frames = list(range(first, last + 1))
+        self.total = len(self.frames)
+        self.output = resolve_output(settings, self.total, len(obj.data.vertices))
+        self.path = cache_path(obj, settings) if self.output == 'POINT_CACHE' else None
+        self.prefix = settings.key_prefix.strip()
+        self.original_frame = (self.scene.frame_current, self.scene.frame_subframe)
+        self.points, self.previous, self.stopped = [], None, None
+        self.iterations, self.min_det, self.inverted = 0, np.inf, 0
+        self.started = time.perf_counter()
+        self._job = None
+
+    def object(self):
+        obj = bpy.data.objects.get(self.object_name)
+        if obj is None:
+            raise operators.UserError(f"'{self.object_name}' was deleted during the bake")
+        return obj
+
+    def next_job(self):
+        if self.stopped is not None or len(self.points) == self.total:
+            return None
+        frame = self.frames[len(self.points)]
+        self.scene.frame_set(frame)
+        try:
+            problem = operators.gather(self.object(), start=self.previous)
+        except operators.UserError as error:
+            self.stopped = f"Frame {frame}: {error}"
+            return None
+        self._job = operators.SolveJob(problem)
+        self._job.start()
+        return self._job
+
+    def progress(self):
+        done = len(self.points)
+        if self._job is None or done == self.total:
+            return done
+        return done + min(self._job.iteration / self._job.problem.options.max_iterations, 0.99)
+
+    def accept(self, result):
+        if not result.ok:
+            self.stopped = _unreached(self.frames[len(self.points)], result)
+            return
+        obj = self.object()
+        self.points.append(operators.result_object_points(obj, result).astype(np.float32))
+        self.previous = result
+        self.iterations += result.stats["iterations"]
+        self.min_det = min(self.min_det, result.stats["min_det"])
+        self.inverted += result.stats["inverted"]
+
+    def _restore_frame(self):
+        frame, subframe = self.original_frame
+        self.scene.frame_set(frame, subframe=subframe)
+
+    cancel_message = "Bake cancelled: nothing was changed"
+
+    def abort(self):
+        self._restore_frame()
+
+    def finish(self):
+        self._restore_frame()
+        obj = self.object()
+        if not self.points:
+            raise operators.UserError(f"{self.stopped}. Nothing was baked")
+        frames = self.frames[:len(self.points)]
+        remove_bake(obj, self.prefix)
+        if self.output == 'KEYS':
+            digits = max(4, len(str(frames[-1])))
+            names = [animation_io.key_name(self.prefix, f, digits) for f in frames]
+            animation_io.add_keys(obj, names, self.points)
+            animation_io.key_frames(obj, names, frames)
+            what = f"{len(names)} shape keys '{names[0]}'..'{names[-1]}'"
+        else:
+            stored, absolute = self.path
+            animation_io.write_pc2(absolute, self.points, frames[0])
+            animation_io.attach_mesh_cache(self.context, obj, self.prefix, stored, frames[0])
+            what = f"the point cache {absolute} (Mesh Cache modifier '{self.prefix}')"
+        self._restore_frame()  # evaluates the new bake at the user's frame
+        seconds = time.perf_counter() - self.started
+        self._store_stats(obj.tetdeform_bake, len(frames), seconds)
+        reports = [('INFO', f"Baked frames {frames[0]}..{frames[-1]} in {seconds:.1f} s to "
+                            f"{what}; min det J {self.min_det:.3g}, {self.inverted} inverted "
+                            "tets")]
+        result_key = _result_key(obj)
+        if self.output == 'KEYS' and result_key is not None and result_key.value > 0:
+            reports.append(('WARNING', f"The Solve result key '{result_key.name}' is on and adds "
+                                       "its deformation to the bake: set its value to 0"))
+        if self.stopped is not None:
+            reports.append(('ERROR', f"{self.stopped}. The bake stopped there; frames "
+                                     f"{frames[0]}..{frames[-1]} were baked and kept"))
+        return reports
+
+    def _store_stats(self, settings, frames, seconds):
+        settings.has_stats = True
+        settings.stat_frames = frames
+        settings.stat_output = "shape keys" if self.output == 'KEYS' else "point cache"
+        settings.stat_seconds = seconds
+        settings.stat_iterations = self.iterations
+        settings.stat_min_det = self.min_det
+        settings.stat_inverted = self.inverted
+
+
+def _result_key(obj):
+    keys = obj.data.shape_keys
+    return keys.key_blocks.get(obj.tetdeform.result_shape_key) if keys is not None else None
+
+
+class OBJECT_OT_tetdeform_bake(animation_io.ModalJobs, operators._MeshOperator, Operator):
+    """Solve every frame of the range (each from the frame before) and write the frames as
+    keyed shape keys or a point cache; baking again replaces them. Esc cancels"""
+    bl_idname = "object.tetdeform_bake"
+    bl_label = "Bake Handles"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def make_run(self, context):
+        obj = operators._mesh_object(context)
+        if obj.mode != 'OBJECT':
+            bpy.ops.object.mode_set(mode='OBJECT')
+        return BakeRun(context, obj)
+
+
+class OBJECT_OT_tetdeform_bake_clear(operators._MeshOperator, Operator):
+    """Remove the baked frame keys and the bake's Mesh Cache modifier (the .pc2 file stays)"""
+    bl_idname = "object.tetdeform_bake_clear"
+    bl_label = "Clear Bake"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def execute(self, context):
+        obj = context.active_object
+        remove_bake(obj, obj.tetdeform_bake.key_prefix.strip())
+        obj.tetdeform_bake.has_stats = False
+        return {'FINISHED'}
+
+
+class VIEW3D_PT_tetdeform_bake(ui._Sidebar, Panel):
+    bl_label = "Bake Handles"
+    bl_parent_id = "VIEW3D_PT_tetdeform"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        obj = context.active_object
+        settings = obj.tetdeform_bake
+        layout.prop(settings, "use_scene_range")
+        if settings.use_scene_range:
+            layout.label(text=f"Frames {context.scene.frame_start}..{context.scene.frame_end}")
+        else:
+            column = layout.column(align=True)
+            column.prop(settings, "frame_start")
+            column.prop(settings, "frame_end")
+        layout.prop(settings, "output")
+        if settings.output != 'KEYS':
+            layout.prop(settings, "cache_file")
+        layout.prop(settings, "key_prefix")
+        row = layout.row(align=True)
+        row.operator("object.tetdeform_bake", icon='REC')
+        row.operator("object.tetdeform_bake_clear", text="", icon='X')
+        if settings.has_stats:
+            grid = layout.grid_flow(row_major=True, columns=2, even_columns=True, align=True)
+            for label, value in (("Baked", f"{settings.stat_frames} frames, "
+                                           f"{settings.stat_output}"),
+                                 ("Time", f"{settings.stat_seconds:.2f} s"),
+                                 ("Iterations", str(settings.stat_iterations)),
+                                 ("Min det J", f"{settings.stat_min_det:.4g}"),
+                                 ("Inverted tets", str(settings.stat_inverted))):
+                grid.label(text=label)
+                grid.label(text=value)
+
+
+_classes = (TetDeformBakeSettings, OBJECT_OT_tetdeform_bake, OBJECT_OT_tetdeform_bake_clear,
+            VIEW3D_PT_tetdeform_bake)
+
+register, unregister = animation_io.registration(_classes, "tetdeform_bake", TetDeformBakeSettings)

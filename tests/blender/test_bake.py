@@ -1,0 +1,198 @@
+"""Bake Handles: a 24-frame Empty animation of the bar baked to keyed shape keys and to a PC2
+point cache played by a Mesh Cache modifier. At every frame the evaluated mesh is the frame's
+solve (each from the frame before, 0 inverted tets); rebaking replaces the bake and leaves the
+user's keys and the mesh alone; a frame that cannot be reached stops the bake and keeps the
+frames before it; the bake survives saving and reloading."""
+import os
+import sys
+import tempfile
+
+import bpy
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import support  # noqa: E402
+from support import addon, check, expect_error, operators, positions, scene  # noqa: E402
+
+FRAMES = list(range(1, 25))
+animation_io, bake = addon.animation_io, addon.bake
+TMP = tempfile.mkdtemp(prefix="tetdeform_bake_")
+
+
+def animated_bar():
+    scene.clear_scene()
+    bar, empty = scene.bar_scene(degrees=0)
+    scene.key_bend(bar, empty, FRAMES, degrees=90)
+    bpy.context.scene.frame_start, bpy.context.scene.frame_end = FRAMES[0], FRAMES[-1]
+    # A key of the user's own, animated: a bake must leave it alone.
+    bar.shape_key_add(name="Basis", from_mix=False)
+    own = bar.shape_key_add(name="Mine", from_mix=False)
+    own.value = 0.0
+    own.keyframe_insert("value", frame=1)
+    return bar
+
+
+def reference_frames(bar):
+    """The chain of solves a bake makes, solved here one by one: object points per frame."""
+    frames, previous = [], None
+    for frame in FRAMES:
+        bpy.context.scene.frame_set(frame)
+        result = operators.gather(bar, start=previous).solve()
+        assert result.ok and result.stats["inverted"] == 0, result.stats
+        check_flip_free(result)
+        frames.append(operators.result_object_points(bar, result))
+        previous = result
+    print(f"  ok, {len(frames)} reference frames solved, each flip-free")
+    bpy.context.scene.frame_set(1)
+    return frames
+
+
+def check_flip_free(result):
+    quality = addon.metrics(result.problem.mesh, result.positions)
+    assert quality["inverted"] == 0 and quality["min_det"] > 0, quality
+
+
+def check_playback(bar, reference, what):
+    worst = 0.0
+    for frame, expected in zip(FRAMES, reference):
+        bpy.context.scene.frame_set(frame)
+        worst = max(worst, np.abs(animation_io.evaluated_positions(bpy.context, bar)
+                                  - expected).max())
+    check(worst < 1e-5, f"{what}: the evaluated mesh at each frame is that frame's solve "
+                        f"(worst {worst:.2e})")
+
+
+def bake_to_keys(bar, rest, reference):
+    print("bake: 24 frames to shape keys")
+    settings = bar.tetdeform_bake
+    settings.output = 'KEYS'
+    scene.activate(bar)
+    bpy.ops.object.tetdeform_bake()
+    names = animation_io.owned_keys(bar, bake.DEFAULT_PREFIX)
+    check(names == [f"TetDeform Bake {f:04d}" for f in FRAMES], "one key per frame, in order")
+    check(settings.stat_frames == 24 and settings.stat_inverted == 0 and settings.stat_min_det > 0,
+          f"24 frames baked, 0 inverted tets, min det J {settings.stat_min_det:.3f}")
+    blocks = bar.data.shape_keys.key_blocks
+    for frame in (FRAMES[0], 12, FRAMES[-1]):
+        bpy.context.scene.frame_set(frame)
+        on = [name for name in names if blocks[name].value == 1.0]
+        others = [blocks[name].value for name in names if name not in on]
+        check(on == [f"TetDeform Bake {frame:04d}"] and not any(others),
+              f"at frame {frame} exactly its key is on")
+    curves = bar.data.shape_keys.animation_data.action.fcurves
+    check(all(k.interpolation == 'CONSTANT' for c in curves if "TetDeform Bake" in c.data_path
+              for k in c.keyframe_points), "the keys switch with CONSTANT interpolation")
+    check_playback(bar, reference, "keys")
+    check(np.array_equal(positions(bar), rest) and np.array_equal(positions(bar, "Basis"), rest),
+          "the mesh and Basis are unchanged")
+
+
+def rebake_replaces(bar, reference):
+    print("bake: rebaking replaces the keys, the user's key stays")
+    keys = bar.data.shape_keys
+    before = len(keys.key_blocks)
+    bpy.ops.object.tetdeform_bake()
+    check(len(keys.key_blocks) == before, f"still {before} keys after a rebake")
+    paths = [c.data_path for c in keys.animation_data.action.fcurves]
+    check(len(paths) == len(set(paths)) == len(FRAMES) + 1,
+          "one F-curve per frame key and the user's own")
+    check("Mine" in keys.key_blocks and 'key_blocks["Mine"].value' in paths,
+          "the user's key and its F-curve are still there")
+    check_playback(bar, reference, "rebaked keys")
+
+
+def bake_to_point_cache(bar, rest, reference):
+    print("bake: 24 frames to a PC2 point cache and a Mesh Cache modifier")
+    settings = bar.tetdeform_bake
+    settings.output = 'POINT_CACHE'
+    settings.cache_file = os.path.join(TMP, "bar.pc2")
+    bpy.ops.object.tetdeform_bake()
+    check(not animation_io.owned_keys(bar, bake.DEFAULT_PREFIX), "the frame keys were replaced")
+    modifier = bar.modifiers.get(bake.DEFAULT_PREFIX)
+    check(modifier is not None and modifier.cache_format == 'PC2', "a Mesh Cache modifier (PC2)")
+    start, rate, data = animation_io.read_pc2(settings.cache_file)
+    check(start == FRAMES[0] and rate == 1.0 and data.shape == (24, len(rest), 3),
+          f"the file holds 24 samples of {len(rest)} points from frame {start:g}")
+    check_playback(bar, reference, "point cache")
+    bpy.ops.object.tetdeform_bake()
+    check(len([m for m in bar.modifiers if m.type == 'MESH_CACHE']) == 1,
+          "a rebake keeps one Mesh Cache modifier")
+    check(np.array_equal(positions(bar), rest), "the mesh is unchanged")
+
+
+def save_reload(reference):
+    print("bake: save, reload, still plays")
+    path = os.path.join(TMP, "bake.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    bar = bpy.data.objects["Bar"]
+    check_playback(bar, reference, "reloaded point cache")
+    bar.tetdeform_bake.output = 'KEYS'
+    scene.activate(bar)
+    bpy.ops.object.tetdeform_bake()
+    check(bar.modifiers.get(bake.DEFAULT_PREFIX) is None, "baking to keys removes the modifier")
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    check_playback(bpy.data.objects["Bar"], reference, "reloaded keys")
+    return bpy.data.objects["Bar"]
+
+
+def unreachable_frame(bar):
+    print("bake: an unreachable frame stops the bake, the frames before it are kept")
+    empty = bar.tetdeform.handles[0].control
+    empty.scale = (1.0, 1.0, -1.0)  # mirrored from frame 13 on: no mesh follows without inverting
+    empty.keyframe_insert("scale", frame=13)
+    empty.scale = (1.0, 1.0, 1.0)
+    empty.keyframe_insert("scale", frame=12)
+    for curve in empty.animation_data.action.fcurves:
+        for point in curve.keyframe_points:
+            point.interpolation = 'CONSTANT'
+    scene.activate(bar)
+    bpy.context.scene.frame_set(5)
+    expect_error(bpy.ops.object.tetdeform_bake, "frame 13")
+    names = animation_io.owned_keys(bar, bake.DEFAULT_PREFIX)
+    check(names == [f"TetDeform Bake {f:04d}" for f in range(1, 13)],
+          "frames 1..12 were baked and kept")
+    check(bpy.context.scene.frame_current == 5, "the current frame is back where it was")
+    print("bake: a frame the solver cannot reach within Max Iterations")
+    empty.animation_data.action.fcurves.remove(
+        empty.animation_data.action.fcurves.find("scale", index=2))
+    empty.scale = (1.0, 1.0, 1.0)
+    bpy.context.scene.frame_set(8)
+    empty.location.z -= 8.0  # a jump through the anchored bottom at frame 8
+    empty.keyframe_insert("location", frame=8)
+    bar.tetdeform.max_iterations = 1
+    expect_error(bpy.ops.object.tetdeform_bake, "frame 8 was not reached within max iterations")
+    check(animation_io.owned_keys(bar, bake.DEFAULT_PREFIX)[-1] == "TetDeform Bake 0007",
+          "frames 1..7 were kept")
+    bar.tetdeform.max_iterations = 200
+
+
+def errors(bar):
+    print("bake: errors")
+    settings = bar.tetdeform_bake
+    settings.use_scene_range = False
+    settings.frame_start, settings.frame_end = 10, 5
+    expect_error(bpy.ops.object.tetdeform_bake, "empty")
+    settings.use_scene_range = True
+    settings.output, settings.cache_file = 'POINT_CACHE', ""
+    bpy.ops.wm.read_homefile(use_empty=True)  # an unsaved file: nowhere to put '//bar.pc2'
+    bar = animated_bar()
+    bar.tetdeform_bake.output = 'POINT_CACHE'
+    expect_error(bpy.ops.object.tetdeform_bake, "save the file")
+    bar.tetdeform.handles[0].control = None
+    bar.tetdeform_bake.output = 'KEYS'
+    expect_error(bpy.ops.object.tetdeform_bake, "no control")
+    check(bar.data.shape_keys.key_blocks.keys() == ["Basis", "Mine"], "nothing was written")
+
+
+bar = animated_bar()
+rest = positions(bar)
+reference = reference_frames(bar)
+bake_to_keys(bar, rest, reference)
+rebake_replaces(bar, reference)
+bake_to_point_cache(bar, rest, reference)
+bar = save_reload(reference)
+unreachable_frame(bar)
+errors(bar)
+print("test_bake: all passed")
