@@ -350,6 +350,10 @@ class Deformation:
             raise ValueError(f"{len(groups)} handle groups but {len(from_transforms)} "
                              "from_transforms")
         self.constraints = _native.Constraints()
+        self._held = {}
+        if embedding is not None:  # groups that follow one affine map of the cage each
+            rigid = [anchors] + [g for g, t in zip(groups, targets) if np.shape(t) == (4, 4)]
+            self._held = dict(zip((id(g) for g in rigid), _held_cage_vertices(embedding, rigid)))
         self._add_anchors(anchors)
         # What each group reaches, so that a later solve warm-started from this one can go on.
         self.transforms = []
@@ -359,14 +363,28 @@ class Deformation:
     def _start_points(self):
         return self.embedding.apply(self.start) if self.embedding is not None else self.start
 
+    def _weighted(self, group):
+        """(vertices (k, 4), weights (k, 4), cage vertices held outright, rest of the points) of
+        an embedded group: the cage vertices _held_cage_vertices found as single-vertex rows
+        (weight 1), then the group's other points as they are embedded."""
+        held, points = self._held.get(id(group), (np.zeros(0, np.int32), group))
+        vertices, weights = self.embedding.points(points)
+        if len(held):
+            single = np.zeros((len(held), 4))
+            single[:, 0] = 1.0
+            vertices = np.concatenate([np.repeat(held[:, None], 4, axis=1), vertices])
+            weights = np.concatenate([single, weights])
+        return vertices.astype(np.int32), weights, held, points
+
     def _add_anchors(self, anchors):
         if len(anchors) == 0:
             return
         if self.embedding is None:
             self.constraints.add_anchors(anchors, self.start)
         else:
-            self.constraints.add_points(*self.embedding.points(anchors),
-                                        self._start_points()[anchors])
+            vertices, weights, held, points = self._weighted(anchors)
+            self.constraints.add_points(vertices, weights, np.concatenate(
+                [self.start[held], self._start_points()[points]]))
 
     def _add_handle(self, name, group, target, start_transform):
         """Adds one handle group; returns its final transform (None for position targets)."""
@@ -378,7 +396,7 @@ class Deformation:
             if self.embedding is None:
                 self.constraints.add_handle_transform(group, to, start)
             else:
-                self.constraints.add_points_transform(*self.embedding.points(group), to, start)
+                self.constraints.add_points_transform(*self._weighted(group)[:2], to, start)
             return to
         positions = _points(target, f"the targets of {name}", len(group))
         if self.embedding is None:
@@ -409,6 +427,66 @@ class Deformation:
         result = DeformResult(positions, points, stats, quality["tet_energy"], r["energy_history"])
         result.problem = self
         return result
+
+
+def _held_cage_vertices(embedding, groups, tolerance=1e-8, sample=32):
+    """Per group of embedded points that follow one affine map of the cage (anchors, transform
+    handles): (cage vertices held outright, the group's other points). Where a cage tet holds
+    points of a group whose barycentric coordinates have rank 4, holding those points holds the
+    tet's four vertices to the map, and with them every point of the tet: the points of such
+    tets become their tets' vertices, fixed outright (exactly the same constraint, without a
+    row each for the null-space SVD, whose cost grows with the rows). Vertices two groups would
+    hold are left to the rows. Up to `sample` points per tet, spread over its points, decide its
+    rank (a subset can only find a lower rank, which keeps the rows)."""
+    tets_of, vertices_of = [], []
+    for group in groups:
+        tets, vertices = _spanned_tets(embedding, np.asarray(group), tolerance, sample)
+        tets_of.append(tets)
+        vertices_of.append(vertices)
+    claims = np.concatenate([np.unique(v) for v in vertices_of]) if groups else np.zeros(0)
+    values, counts = np.unique(claims, return_counts=True)
+    shared = values[counts > 1]
+    result = []
+    for group, tets, vertices in zip(groups, tets_of, vertices_of):
+        keep = ~np.isin(vertices, shared).any(axis=1)
+        tets, vertices = tets[keep], vertices[keep]
+        others = np.asarray(group)[~np.isin(embedding.tet[group], tets)]
+        result.append((np.unique(vertices).astype(np.int32), others.astype(np.int32)))
+    return result
+
+
+def _spanned_tets(embedding, points, tolerance, sample):
+    """(tets, their (m, 4) vertices) of the tets in which `points` have barycentric
+    coordinates of rank 4: Gram-Schmidt with pivoting on every tet's rows at once."""
+    if len(points) == 0:
+        return np.zeros(0, np.int32), np.zeros((0, 4), np.int32)
+    tet = embedding.tet[points]
+    order = np.argsort(tet, kind="stable")
+    tets, first, counts = np.unique(tet[order], return_index=True, return_counts=True)
+    slot = np.arange(len(points)) - np.repeat(first, counts)
+    step = np.repeat(-(-counts // sample), counts)  # every step-th point: spread over the tet
+    used = slot % step == 0
+    owner = np.repeat(np.arange(len(tets)), counts)[used]
+    rows = np.zeros((len(tets), min(counts.max(), sample), 4))
+    rows[owner, (slot // step)[used]] = embedding.bary[points[order[used]]]
+    # Rows are comparable only against the same four vertices, in the same order.
+    vertices = embedding.vertices[points[order]]
+    same = (vertices == vertices[np.repeat(first, counts)]).all(axis=1)
+    consistent = np.bincount(np.repeat(np.arange(len(tets)), counts), ~same,
+                             minlength=len(tets)) == 0
+    rank = np.zeros(len(tets), dtype=np.int32)
+    each = np.arange(len(tets))
+    for _ in range(4):
+        norms = np.linalg.norm(rows, axis=2)
+        pick = norms.argmax(axis=1)
+        size = norms[each, pick]
+        found = size > tolerance
+        rank += found
+        q = rows[each, pick] / np.where(found, size, 1.0)[:, None]
+        q[~found] = 0.0
+        rows -= np.einsum("tpk,tk->tp", rows, q)[:, :, None] * q[:, None, :]
+    full = (rank == 4) & consistent
+    return tets[full], vertices[first[full]]
 
 
 def _handle_groups(handles, targets):
