@@ -25,3 +25,14 @@ done
 if [ -x build/native/tetdeform_bench_meshing ]; then
   build/native/tetdeform_bench_meshing bench/results/meshing.jsonl
 fi
+
+# The add-on in Blender: Bake Handles of 100 frames, ~5k-tet cage, ~100k-vertex mesh.
+if command -v blender >/dev/null; then
+  SCRIPTS="$(mktemp -d)"
+  mkdir -p "$SCRIPTS/addons"
+  ln -s "$PWD/addon/tetdeform" "$SCRIPTS/addons/tetdeform"
+  OMP_WAIT_POLICY="${OMP_WAIT_POLICY:-PASSIVE}" BLENDER_USER_SCRIPTS="$SCRIPTS" \
+    blender -b --factory-startup --python-exit-code 1 --python scripts/bench_blender.py -- \
+    --out bench/results/apps.jsonl --repeats 3
+  rm -rf "$SCRIPTS"
+fi

@@ -3,6 +3,7 @@
 each warm-started from the frame before, and writes the frames as shape keys keyed one per
 frame, or as a PC2 point cache played by a Mesh Cache modifier. Settings: Object.tetdeform_bake.
 """
+import contextlib
 import time
 
 import bpy
@@ -10,7 +11,7 @@ import numpy as np
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 from bpy.types import Operator, Panel, PropertyGroup
 
-from . import animation_io, operators, ui
+from . import animation_io, helpers, operators, ui
 
 DEFAULT_PREFIX = "TetDeform Bake"
 # Output AUTO writes a point cache past these: each shape key holds the whole mesh (12 bytes a
@@ -44,6 +45,8 @@ class TetDeformBakeSettings(PropertyGroup):
     stat_frames: IntProperty(name="Frames")
     stat_output: StringProperty(name="Output")
     stat_seconds: FloatProperty(name="Time")
+    stat_solve_seconds: FloatProperty(name="Solve Time")
+    stat_write_seconds: FloatProperty(name="Write Time")
     stat_iterations: IntProperty(name="Iterations")
     stat_min_det: FloatProperty(name="Min det J", precision=5)
     stat_inverted: IntProperty(name="Inverted Tets")
@@ -95,6 +98,40 @@ def _unreached(frame, result):
             "more tets")
 
 
+class FrozenReads:
+    """What gather() reads from the mesh (the stored bind checked against the vertices, the
+    vertex groups), read once per bake and reused for every frame: a bake changes only the
+    frame, so these cannot change meanwhile (the modal bake blocks edits), and on a dense mesh
+    reading them costs far more than a frame's solve (Python loops over every vertex).
+
+    Stopgap: the cached reads are swapped into operators/helpers only for the duration of
+    each gather() call on the main thread (`with reads:`); a gather(obj, start, reads=...)
+    parameter in operators.py would do without the swap."""
+
+    def __init__(self):
+        self._values = {}
+
+    def _cached(self, original, key_of):
+        def read(*args):
+            key = key_of(*args)
+            if key not in self._values:
+                self._values[key] = original(*args)
+            return self._values[key]
+        return read
+
+    @contextlib.contextmanager
+    def __call__(self):
+        originals = operators.load_current_bind, helpers.vertex_group_weights
+        operators.load_current_bind = self._cached(
+            originals[0], lambda obj: ("bind", obj.as_pointer()))
+        helpers.vertex_group_weights = self._cached(
+            originals[1], lambda obj, name: ("group", obj.as_pointer(), name))
+        try:
+            yield
+        finally:
+            operators.load_current_bind, helpers.vertex_group_weights = originals
+
+
 class BakeRun:
     """The frames of one bake, solved one after the other (see animation_io.ModalJobs)."""
 
@@ -115,8 +152,10 @@ class BakeRun:
         self.original_frame = (self.scene.frame_current, self.scene.frame_subframe)
         self.points, self.previous, self.stopped = [], None, None
         self.iterations, self.min_det, self.inverted = 0, np.inf, 0
+        self.solve_seconds = 0.0
         self.started = time.perf_counter()
         self._job = None
+        self._reads = FrozenReads()
 
     def object(self):
         obj = bpy.data.objects.get(self.object_name)
@@ -130,7 +169,8 @@ class BakeRun:
         frame = self.frames[len(self.points)]
         self.scene.frame_set(frame)
         try:
-            problem = operators.gather(self.object(), start=self.previous)
+            with self._reads():
+                problem = operators.gather(self.object(), start=self.previous)
         except operators.UserError as error:
             self.stopped = f"Frame {frame}: {error}"
             return None
@@ -152,6 +192,7 @@ class BakeRun:
         self.points.append(operators.result_object_points(obj, result).astype(np.float32))
         self.previous = result
         self.iterations += result.stats["iterations"]
+        self.solve_seconds += result.stats["seconds"]
         self.min_det = min(self.min_det, result.stats["min_det"])
         self.inverted += result.stats["inverted"]
 
@@ -170,6 +211,7 @@ class BakeRun:
         if not self.points:
             raise operators.UserError(f"{self.stopped}. Nothing was baked")
         frames = self.frames[:len(self.points)]
+        writing = time.perf_counter()
         remove_bake(obj, self.prefix)
         if self.output == 'KEYS':
             digits = max(4, len(str(frames[-1])))
@@ -183,8 +225,9 @@ class BakeRun:
             animation_io.attach_mesh_cache(self.context, obj, self.prefix, stored, frames[0])
             what = f"the point cache {absolute} (Mesh Cache modifier '{self.prefix}')"
         self._restore_frame()  # evaluates the new bake at the user's frame
-        seconds = time.perf_counter() - self.started
-        self._store_stats(obj.tetdeform_bake, len(frames), seconds)
+        end = time.perf_counter()
+        seconds = end - self.started
+        self._store_stats(obj.tetdeform_bake, len(frames), seconds, end - writing)
         reports = [('INFO', f"Baked frames {frames[0]}..{frames[-1]} in {seconds:.1f} s to "
                             f"{what}; min det J {self.min_det:.3g}, {self.inverted} inverted "
                             "tets")]
@@ -197,11 +240,13 @@ class BakeRun:
                                      f"{frames[0]}..{frames[-1]} were baked and kept"))
         return reports
 
-    def _store_stats(self, settings, frames, seconds):
+    def _store_stats(self, settings, frames, seconds, write_seconds):
         settings.has_stats = True
         settings.stat_frames = frames
         settings.stat_output = "shape keys" if self.output == 'KEYS' else "point cache"
         settings.stat_seconds = seconds
+        settings.stat_solve_seconds = self.solve_seconds
+        settings.stat_write_seconds = write_seconds
         settings.stat_iterations = self.iterations
         settings.stat_min_det = self.min_det
         settings.stat_inverted = self.inverted
@@ -269,6 +314,8 @@ class VIEW3D_PT_tetdeform_bake(ui._Sidebar, Panel):
             for label, value in (("Baked", f"{settings.stat_frames} frames, "
                                            f"{settings.stat_output}"),
                                  ("Time", f"{settings.stat_seconds:.2f} s"),
+                                 ("Solving", f"{settings.stat_solve_seconds:.2f} s"),
+                                 ("Writing", f"{settings.stat_write_seconds:.2f} s"),
                                  ("Iterations", str(settings.stat_iterations)),
                                  ("Min det J", f"{settings.stat_min_det:.4g}"),
                                  ("Inverted tets", str(settings.stat_inverted))):
