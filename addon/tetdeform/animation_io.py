@@ -178,6 +178,16 @@ def evaluated_positions(context, obj):
     return co.reshape(-1, 3).astype(np.float64)
 
 
+# --- panels ------------------------------------------------------------------------------
+
+def draw_figures(layout, rows):
+    """(label, text) rows as a two-column grid, like the Last Solve panel."""
+    grid = layout.grid_flow(row_major=True, columns=2, even_columns=True, align=True)
+    for label, value in rows:
+        grid.label(text=label)
+        grid.label(text=value)
+
+
 # --- registration --------------------------------------------------------------------------
 
 def registration(classes, attribute, settings_type):
@@ -197,7 +207,7 @@ def registration(classes, attribute, settings_type):
 # --- running jobs ---------------------------------------------------------------------------
 
 class ModalJobs:
-    """Mixin of an operator that runs a run object: a sequence of worker-thread jobs
+    """Mixin of an operator that runs a run object (run_class): a sequence of worker-thread jobs
     (operators.SolveJob or anything with start/done/cancel/outcome/iteration) prepared and
     applied on Blender's main thread. The run supplies:
 
@@ -212,8 +222,13 @@ class ModalJobs:
 
     _errors = (operators.UserError, ValueError, RuntimeError)
 
-    def make_run(self, context):  # implemented by the operator
-        raise NotImplementedError
+    run_class = None  # the operator's run: run_class(context, active mesh object)
+
+    def make_run(self, context):
+        obj = operators._mesh_object(context)
+        if obj.mode != 'OBJECT':  # Edit-mode changes reach the mesh and keys only then
+            bpy.ops.object.mode_set(mode='OBJECT')
+        return self.run_class(context, obj)
 
     def _report_all(self, reports):
         for level, message in reports:

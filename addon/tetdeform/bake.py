@@ -264,11 +264,7 @@ class OBJECT_OT_tetdeform_bake(animation_io.ModalJobs, operators._MeshOperator, 
     bl_label = "Bake Handles"
     bl_options = {'REGISTER', 'UNDO'}
 
-    def make_run(self, context):
-        obj = operators._mesh_object(context)
-        if obj.mode != 'OBJECT':
-            bpy.ops.object.mode_set(mode='OBJECT')
-        return BakeRun(context, obj)
+    run_class = BakeRun
 
 
 class OBJECT_OT_tetdeform_bake_clear(operators._MeshOperator, Operator):
@@ -310,17 +306,14 @@ class VIEW3D_PT_tetdeform_bake(ui._Sidebar, Panel):
         row.operator("object.tetdeform_bake", icon='REC')
         row.operator("object.tetdeform_bake_clear", text="", icon='X')
         if settings.has_stats:
-            grid = layout.grid_flow(row_major=True, columns=2, even_columns=True, align=True)
-            for label, value in (("Baked", f"{settings.stat_frames} frames, "
-                                           f"{settings.stat_output}"),
-                                 ("Time", f"{settings.stat_seconds:.2f} s"),
-                                 ("Solving", f"{settings.stat_solve_seconds:.2f} s"),
-                                 ("Writing", f"{settings.stat_write_seconds:.2f} s"),
-                                 ("Iterations", str(settings.stat_iterations)),
-                                 ("Min det J", f"{settings.stat_min_det:.4g}"),
-                                 ("Inverted tets", str(settings.stat_inverted))):
-                grid.label(text=label)
-                grid.label(text=value)
+            animation_io.draw_figures(layout, (
+                ("Baked", f"{settings.stat_frames} frames, {settings.stat_output}"),
+                ("Time", f"{settings.stat_seconds:.2f} s"),
+                ("Solving", f"{settings.stat_solve_seconds:.2f} s"),
+                ("Writing", f"{settings.stat_write_seconds:.2f} s"),
+                ("Iterations", str(settings.stat_iterations)),
+                ("Min det J", f"{settings.stat_min_det:.4g}"),
+                ("Inverted tets", str(settings.stat_inverted))))
 
 
 _classes = (TetDeformBakeSettings, OBJECT_OT_tetdeform_bake, OBJECT_OT_tetdeform_bake_clear,

@@ -1,0 +1,430 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Morph: the flip-free interpolation of compatible tet meshes (Song & Liu, Sec. 5.2) from a From
+shape (Basis by default) through one or more To shapes (shape keys, or objects of the same
+topology), as one slider the animator keys.
+
+The in-betweens are solved on the bound tet mesh (td.compatible_state, or td.fit_cage for a cage
+bind, then td.morph_sequence) and written as shape keys '<name> 001'.. relative to Basis. Each
+is driven by the object's custom property '<name>' (0..1) through a hat function of simple
+expressions, so neighbouring in-betweens crossfade linearly and at each sample value the mesh
+is exactly that solved in-between. Settings: Object.tetdeform_morph."""
+import sys
+import time
+
+import bpy
+import numpy as np
+from bpy.props import (CollectionProperty, EnumProperty, FloatProperty, IntProperty,
+                       PointerProperty, StringProperty, BoolProperty)
+from bpy.types import Operator, Panel, PropertyGroup, UIList
+
+from . import animation_io, helpers, operators, ui
+
+DEFAULT_NAME = "TetDeform Morph"
+
+
+def _td():
+    """The package's API (compatible_state, fit_cage, morph_sequence, metrics), looked up when
+    used so that it does not matter which of its modules defines them."""
+    return sys.modules[__package__]
+
+
+class TetDeformMorphTarget(PropertyGroup):
+    """One To shape of the morph."""
+    kind: EnumProperty(name="Kind", default='KEY',
+                       items=(('KEY', "Shape Key", "A shape key of this object"),
+                              ('OBJECT', "Object", "Another mesh object of the same topology "
+                               "(its own vertex coordinates, as Join as Shapes takes them)")))
+    shape_key: StringProperty(name="Shape Key", description="The shape key to morph to")
+    object: PointerProperty(name="Object", type=bpy.types.Object,
+                            poll=lambda self, ob: ob.type == 'MESH',
+                            description="A mesh object of the same topology to morph to")
+
+
+class TetDeformMorphSettings(PropertyGroup):
+    from_key: StringProperty(name="From", description="The shape key the morph starts from "
+                                                      "(empty: Basis)")
+    targets: CollectionProperty(type=TetDeformMorphTarget)
+    active_target: IntProperty(name="Active To", default=0)
+    inbetweens: IntProperty(name="In-betweens", default=7, min=1, soft_max=48, max=500,
+                            description="Solved in-betweens between each two shapes")
+    anchor_group: StringProperty(name="Anchors", description="Vertex group held at the blend of "
+                                 "its positions in the shapes (optional: without anchors the "
+                                 "morph is aligned rigidly to the blend)")
+    name: StringProperty(name="Name", default=DEFAULT_NAME,
+                         description="The slider (a custom property of the object) and the "
+                                     "prefix of the in-between keys; morphing again replaces "
+                                     "them")
+    # --- the last morph, shown in the panel ---
+    has_stats: BoolProperty(default=False)
+    stat_samples: IntProperty(name="Samples")
+    stat_seconds: FloatProperty(name="Time")
+    stat_iterations: IntProperty(name="Iterations")
+    stat_min_det: FloatProperty(name="Min det J", precision=5)
+    stat_inverted: IntProperty(name="Inverted Tets")
+    stat_residual: FloatProperty(name="Cage Residual", precision=6)
+
+
+# --- the shapes ------------------------------------------------------------------------------
+
+def _topology(mesh):
+    loops = np.empty(len(mesh.loops), dtype=np.int32)
+    mesh.loops.foreach_get("vertex_index", loops)
+    starts = np.empty(len(mesh.polygons), dtype=np.int32)
+    mesh.polygons.foreach_get("loop_start", starts)
+    return len(mesh.vertices), loops, starts
+
+
+def _key(obj, name, role):
+    keys = obj.data.shape_keys
+    key = keys.key_blocks.get(name) if keys is not None else None
+    if key is None:
+        raise operators.UserError(f"The {role} shape key '{name}' does not exist on '{obj.name}'")
+    return key
+
+
+def _target_shape(obj, target, number):
+    """(label, object-space positions) of one To shape."""
+    if target.kind == 'KEY':
+        if not target.shape_key:
+            raise operators.UserError(f"To {number} has no shape key: pick one")
+        return f"the key '{target.shape_key}'", helpers.shape_key_positions(
+            _key(obj, target.shape_key, "To"))
+    other = target.object
+    if other is None:
+        raise operators.UserError(f"To {number} has no object: pick a mesh of the same topology")
+    if other == obj:
+        raise operators.UserError(f"To {number} is '{obj.name}' itself: pick a shape key of it, "
+                                  "or another object")
+    count, loops, starts = _topology(obj.data)
+    other_count, other_loops, other_starts = _topology(other.data)
+    if (count != other_count or not np.array_equal(loops, other_loops)
+            or not np.array_equal(starts, other_starts)):
+        raise operators.UserError(
+            f"The topology of '{other.name}' differs from that of '{obj.name}' ({other_count} "
+            f"against {count} vertices, {len(other_starts)} against {len(starts)} faces, or "
+            "faces through other vertices): a To object must be a copy of the mesh with only "
+            "its vertices moved")
+    return f"the object '{other.name}'", helpers.vertex_positions(other.data)
+
+
+def surface_shapes(obj, rest):
+    """[(label, object-space positions)] of From and the To shapes, checked."""
+    settings = obj.tetdeform_morph
+    keys = obj.data.shape_keys
+    if settings.from_key and (keys is None or settings.from_key != keys.reference_key.name):
+        shapes = [(f"the key '{settings.from_key}'",
+                   helpers.shape_key_positions(_key(obj, settings.from_key, "From")))]
+    else:
+        shapes = [("Basis", rest)]
+    if len(settings.targets) == 0:
+        raise operators.UserError("No To shape: add a shape key (or an object of the same "
+                                  "topology) to morph to")
+    own = set(animation_io.owned_keys(obj, settings.name.strip()))
+    for number, target in enumerate(settings.targets, start=1):
+        if target.kind == 'KEY' and target.shape_key in own:
+            raise operators.UserError(f"To {number} is the morph's own in-between "
+                                      f"'{target.shape_key}': pick a key of your own")
+        shapes.append(_target_shape(obj, target, number))
+    for label, points in shapes:
+        operators._check_finite(obj, points, label)
+    for (label_a, a), (label_b, b) in zip(shapes, shapes[1:]):
+        if np.array_equal(a, b):
+            raise operators.UserError(f"{label_a[:1].upper() + label_a[1:]} and {label_b} are "
+                                      "the same shape: nothing to morph")
+    return shapes
+
+
+def _anchor_vertices(obj, embedding, name):
+    """Tet vertices held by the anchor group: its vertices (mesh bind) or the cage vertices of
+    the tets holding them (cage bind)."""
+    members, weights = operators._group_members(obj, name, "anchor")
+    members = members[weights >= operators.ANCHOR_WEIGHT]
+    if embedding is None:
+        return members
+    vertices, bary = embedding.points(members)
+    return np.unique(vertices[bary > 0]).astype(np.int32)
+
+
+# --- the solve (worker thread) ------------------------------------------------------------
+
+class MorphProblem:
+    """Everything the morph needs, gathered on the main thread; solve() runs on the worker
+    (through operators.SolveJob) and touches no bpy data."""
+
+    def __init__(self, mesh, embedding, surfaces, anchors, inbetweens, from_basis, metric,
+                 labels=None):
+        self.mesh, self.embedding, self.surfaces = mesh, embedding, surfaces
+        self.labels = labels or [f"shape {i}" for i in range(len(surfaces))]
+        self.anchors, self.from_basis, self.metric = anchors, from_basis, metric
+        segments = len(surfaces) - 1
+        self.intervals = segments * (inbetweens + 1)
+        # Sample j at s = j / (inbetweens + 1): the states themselves at integer s, exactly.
+        self.samples = [j / (inbetweens + 1) for j in range(self.intervals + 1)]
+
+    def _states(self):
+        """Tet states and, under a cage, the residual (#P, 3) of each fitted state."""
+        states, residuals = [], []
+        for number, (label, surface) in enumerate(zip(self.labels, self.surfaces)):
+            try:
+                if number == 0 and self.from_basis:
+                    states.append(self.mesh.vertices.copy())
+                    residuals.append(np.zeros_like(surface))
+                elif self.embedding is None:
+                    states.append(_td().compatible_state(self.mesh, surface,
+                                                         metric=self.metric).positions)
+                    residuals.append(np.zeros_like(surface))
+                else:
+                    fit = _td().fit_cage(self.mesh, self.embedding, surface, metric=self.metric)
+                    states.append(fit.positions)
+                    residuals.append(np.asarray(fit.residual))
+            except ValueError as error:
+                raise operators.UserError(f"No flip-free tets fill {label}: {error}. Does the "
+                                          "shape intersect itself? Nothing was changed") from None
+        return states, residuals
+
+    def solve(self, progress=None, cancel=None):
+        started = time.perf_counter()
+        states, residuals = self._states()
+        report = (None if progress is None else
+                  (lambda done, _total: progress(done, 0.0) is not False))
+        sequence = _td().morph_sequence(self.mesh, states, self.samples, anchors=self.anchors,
+                                        progress=report, cancel=cancel, metric=self.metric)
+        return MorphOutcome(self, states, residuals, sequence, time.perf_counter() - started)
+
+
+class MorphOutcome:
+    def __init__(self, problem, states, residuals, sequence, seconds):
+        self.problem, self.states, self.residuals = problem, states, residuals
+        self.sequence, self.seconds = sequence, seconds
+        self.quality = [_td().metrics(problem.mesh, p, problem.metric) for p in sequence.positions]
+
+    @property
+    def complete(self):
+        return len(self.sequence.positions) == len(self.problem.samples)
+
+    def points(self, number):
+        """Positions (#P, 3) of the object's vertices in sample `number`, in the solve frame:
+        under a cage the embedded points plus the fitting residual blended in along the
+        segment, so that the states themselves are met exactly."""
+        problem = self.problem
+        positions = self.sequence.positions[number]
+        count = len(problem.surfaces[0])
+        if problem.embedding is None:
+            return positions[:count]
+        s = problem.samples[number]
+        segment = min(int(np.floor(s)), len(self.states) - 2)
+        t = s - segment
+        residual = (1 - t) * self.residuals[segment] + t * self.residuals[segment + 1]
+        return problem.embedding.apply(positions) + residual
+
+
+# --- the run (main thread) ----------------------------------------------------------------
+
+class MorphRun:
+    """Gathers the morph, runs it as one job and writes keys, drivers and the slider."""
+
+    cancel_message = "Morph cancelled: nothing was changed"
+
+    def __init__(self, context, obj):
+        settings = obj.tetdeform_morph
+        self.name = settings.name.strip()
+        if not self.name:
+            raise operators.UserError("Give the morph a Name (its slider and key prefix)")
+        object_mesh, embedding, rest = operators.load_current_bind(obj)
+        self.frame = operators._solve_frame(obj)
+        mesh = self.frame.tet_mesh(object_mesh)
+        shapes = surface_shapes(obj, rest)
+        anchors = (_anchor_vertices(obj, embedding, settings.anchor_group)
+                   if settings.anchor_group else None)
+        self.labels = [label for label, _ in shapes]
+        self.problem = MorphProblem(mesh, embedding, [self.frame.points(p) for _, p in shapes],
+                                    anchors, settings.inbetweens, shapes[0][0] == "Basis",
+                                    "lsd", self.labels)
+        self.object_name = obj.name
+        self.total = len(self.problem.samples)
+        self.outcome = None
+        self._job = None
+
+    def next_job(self):
+        if self._job is not None:
+            return None
+        self._job = operators.SolveJob(self.problem)
+        self._job.start()
+        return self._job
+
+    def progress(self):
+        return self._job.iteration if self._job is not None else 0
+
+    def accept(self, outcome):
+        sequence = outcome.sequence
+        if not outcome.complete:
+            done = len(sequence.positions)
+            s = self.problem.samples[done]
+            raise operators.UserError(
+                f"The morph could not reach the in-between at {s / (len(self.labels) - 1):.3g} "
+                f"of the slider without inverting a tet ({sequence.message}): give it more "
+                "in-betweens or bind with more tets; nothing was changed")
+        inverted = sum(q["inverted"] for q in outcome.quality)
+        if inverted:
+            raise operators.UserError(f"The morph inverted {inverted} tets; nothing was changed")
+        self.outcome = outcome
+
+    def abort(self):
+        pass
+
+    def finish(self):
+        obj = bpy.data.objects.get(self.object_name)
+        if obj is None:
+            raise operators.UserError(f"'{self.object_name}' was deleted during the morph")
+        outcome, problem = self.outcome, self.problem
+        first = 1 if problem.from_basis else 0  # Basis itself needs no key
+        numbers = list(range(first, len(problem.samples)))
+        names = [animation_io.key_name(self.name, j, 3) for j in numbers]
+        points = [self.frame.object_points(outcome.points(j)) for j in numbers]
+        remove_morph(obj, self.name)
+        animation_io.add_keys(obj, names, points)
+        width = 1.0 / problem.intervals
+        animation_io.drive_keys(obj, names, self.name, [j * width for j in numbers], width)
+        _ensure_slider(obj, self.name)
+        obj.data.update()
+        self._store_stats(obj.tetdeform_morph)
+        s = obj.tetdeform_morph
+        chain = " -> ".join(self.labels)
+        return [('INFO', f"Morph {chain}: {s.stat_samples} samples in {s.stat_seconds:.2f} s, "
+                         f"min det J {s.stat_min_det:.3g}, 0 inverted tets; slider "
+                         f"'{self.name}' on '{obj.name}'")]
+
+    def _store_stats(self, settings):
+        outcome = self.outcome
+        settings.has_stats = True
+        settings.stat_samples = len(self.problem.samples)
+        settings.stat_seconds = outcome.seconds
+        settings.stat_iterations = sum(s.get("iterations", 0) for s in outcome.sequence.stats)
+        settings.stat_min_det = min(q["min_det"] for q in outcome.quality)
+        settings.stat_inverted = 0
+        settings.stat_residual = max((float(np.linalg.norm(r, axis=1).max()) if len(r) else 0.0)
+                                     for r in outcome.residuals)
+
+
+def _ensure_slider(obj, name):
+    """The custom property `name` (0..1) the in-betweens are driven by; kept if it exists."""
+    if name not in obj.keys() or not isinstance(obj[name], float):
+        obj[name] = 0.0
+    obj.id_properties_ui(name).update(min=0.0, max=1.0, soft_min=0.0, soft_max=1.0,
+                                      description="TetDeform morph: key this slider (0 From, "
+                                                  "1 the last To)")
+
+
+def remove_morph(obj, name):
+    """Removes the in-between keys of the morph `name` with their drivers (the slider and its
+    keyframes stay, so that rerunning keeps the animation)."""
+    animation_io.remove_keys(obj, animation_io.owned_keys(obj, name))
+
+
+# --- operators and panel ------------------------------------------------------------------
+
+class OBJECT_OT_tetdeform_morph(animation_io.ModalJobs, operators._MeshOperator, Operator):
+    """Solve flip-free in-betweens from From through the To shapes and make them one slider
+    (a custom property) to key; morphing again replaces them. Esc cancels"""
+    bl_idname = "object.tetdeform_morph"
+    bl_label = "Morph"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    run_class = MorphRun
+
+
+class OBJECT_OT_tetdeform_morph_target_add(operators._MeshOperator, Operator):
+    """Add a To shape: the active shape key (if it is not Basis or From)"""
+    bl_idname = "object.tetdeform_morph_target_add"
+    bl_label = "Add To Shape"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def execute(self, context):
+        obj = context.active_object
+        settings = obj.tetdeform_morph
+        target = settings.targets.add()
+        settings.active_target = len(settings.targets) - 1
+        key = obj.active_shape_key
+        keys = obj.data.shape_keys
+        if key is not None and key != keys.reference_key and key.name != settings.from_key:
+            target.shape_key = key.name
+        return {'FINISHED'}
+
+
+class OBJECT_OT_tetdeform_morph_target_remove(operators._MeshOperator, Operator):
+    """Remove the active To shape"""
+    bl_idname = "object.tetdeform_morph_target_remove"
+    bl_label = "Remove To Shape"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def execute(self, context):
+        settings = context.active_object.tetdeform_morph
+        if 0 <= settings.active_target < len(settings.targets):
+            settings.targets.remove(settings.active_target)
+            settings.active_target = max(0, settings.active_target - 1)
+        return {'FINISHED'}
+
+
+class OBJECT_UL_tetdeform_morph_targets(UIList):
+    def draw_item(self, _context, layout, _data, item, _icon, _active_data, _active_prop, index):
+        row = layout.row(align=True)
+        row.label(text=f"{index + 1}")
+        if item.kind == 'KEY':
+            row.label(text=item.shape_key or "(no key)", icon='SHAPEKEY_DATA')
+        else:
+            row.label(text=item.object.name if item.object else "(no object)",
+                      icon='OBJECT_DATA')
+
+
+class VIEW3D_PT_tetdeform_morph(ui._Sidebar, Panel):
+    bl_label = "Morph"
+    bl_parent_id = "VIEW3D_PT_tetdeform"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        layout = self.layout
+        obj = context.active_object
+        settings = obj.tetdeform_morph
+        keys = obj.data.shape_keys
+        if keys is not None:
+            layout.prop_search(settings, "from_key", keys, "key_blocks", icon='SHAPEKEY_DATA')
+        else:
+            layout.label(text="From: Basis (add shape keys to morph to)", icon='SHAPEKEY_DATA')
+        row = layout.row()
+        row.template_list("OBJECT_UL_tetdeform_morph_targets", "", settings, "targets", settings,
+                          "active_target", rows=2)
+        column = row.column(align=True)
+        column.operator("object.tetdeform_morph_target_add", text="", icon='ADD')
+        column.operator("object.tetdeform_morph_target_remove", text="", icon='REMOVE')
+        if 0 <= settings.active_target < len(settings.targets):
+            target = settings.targets[settings.active_target]
+            column = layout.column(align=True)
+            column.row().prop(target, "kind", expand=True)
+            if target.kind == 'KEY' and keys is not None:
+                column.prop_search(target, "shape_key", keys, "key_blocks", text="To")
+            elif target.kind == 'OBJECT':
+                column.prop(target, "object", text="To")
+        layout.prop(settings, "inbetweens")
+        layout.prop_search(settings, "anchor_group", obj, "vertex_groups", icon='PINNED')
+        layout.prop(settings, "name")
+        layout.operator("object.tetdeform_morph", icon='SHAPEKEY_DATA')
+        name = settings.name.strip()
+        if name in obj.keys():
+            layout.prop(obj, f'["{bpy.utils.escape_identifier(name)}"]', text="Morph",
+                        slider=True)
+        if settings.has_stats:
+            rows = [("Samples", str(settings.stat_samples)),
+                    ("Time", f"{settings.stat_seconds:.2f} s"),
+                    ("Min det J", f"{settings.stat_min_det:.4g}"),
+                    ("Inverted tets", str(settings.stat_inverted))]
+            if settings.stat_residual > 0:
+                rows.append(("Cage residual", f"{settings.stat_residual:.3g}"))
+            animation_io.draw_figures(layout, rows)
+
+
+_classes = (TetDeformMorphTarget, TetDeformMorphSettings, OBJECT_OT_tetdeform_morph,
+            OBJECT_OT_tetdeform_morph_target_add, OBJECT_OT_tetdeform_morph_target_remove,
+            OBJECT_UL_tetdeform_morph_targets, VIEW3D_PT_tetdeform_morph)
+
+register, unregister = animation_io.registration(_classes, "tetdeform_morph",
+                                                 TetDeformMorphSettings)

@@ -1,0 +1,204 @@
+"""Morph: the bar from Basis to a twist made by Blender's Simple Deform modifier (applied as a
+shape key), then Basis -> twist -> bend as one sequence, and Suzanne in a voxel cage to a key.
+The slider (the object's custom property) shows at each sample value exactly the solved
+in-between (every one flip-free) and crossfades linearly between them; the drivers are simple
+expressions and still play after saving and reloading; the endpoints of a cage morph are the
+shapes themselves; morphing again replaces the in-betweens; the errors."""
+import os
+import sys
+import tempfile
+
+import bpy
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import support  # noqa: E402
+from support import addon, check, expect_error, operators, positions, scene  # noqa: E402
+
+animation_io, morph = addon.animation_io, addon.morph
+NAME = morph.DEFAULT_NAME
+TMP = tempfile.mkdtemp(prefix="tetdeform_morph_")
+
+
+def deform_key(obj, method, angle, axis='Z'):
+    """A shape key made by Blender's Simple Deform modifier, applied as a shape key."""
+    scene.activate(obj)
+    modifier = obj.modifiers.new(method.title(), 'SIMPLE_DEFORM')
+    modifier.deform_method, modifier.angle, modifier.deform_axis = method, angle, axis
+    bpy.ops.object.modifier_apply_as_shapekey(modifier=modifier.name)
+    key = obj.data.shape_keys.key_blocks[modifier.name]
+    key.value = 0.0
+    return key.name
+
+
+def set_targets(obj, names, inbetweens):
+    settings = obj.tetdeform_morph
+    settings.targets.clear()
+    for name in names:
+        target = settings.targets.add()
+        target.kind = 'KEY' if isinstance(name, str) else 'OBJECT'
+        if isinstance(name, str):
+            target.shape_key = name
+        else:
+            target.object = name
+    settings.inbetweens = inbetweens
+
+
+def reference(obj, shapes, inbetweens):
+    """The morph solved here: per sample the object-space points, every sample flip-free."""
+    tet_mesh, embedding, _rest = operators.load_current_bind(obj)
+    frame = operators._solve_frame(obj)
+    mesh = frame.tet_mesh(tet_mesh)
+    problem = morph.MorphProblem(mesh, embedding, [frame.points(p) for p in shapes], None,
+                                 inbetweens, True, "lsd")
+    outcome = problem.solve()
+    check(outcome.complete, f"{len(problem.samples)} samples solved")
+    for number, positions_ in enumerate(outcome.sequence.positions):
+        quality = addon.metrics(mesh, positions_)
+        assert quality["inverted"] == 0 and quality["min_det"] > 0, (number, quality)
+    print(f"  ok, every sample has 0 inverted tets (min det J "
+          f"{min(addon.metrics(mesh, p)['min_det'] for p in outcome.sequence.positions):.3f})")
+    return [frame.object_points(outcome.points(j)) for j in range(len(problem.samples))]
+
+
+def set_slider(obj, value):
+    """What the slider in the UI does: set the property and tag the object for evaluation."""
+    obj[NAME] = value
+    obj.update_tag()
+
+
+def slider_shows(obj, expected, what, tolerance=1e-5):
+    """At slider j/N the evaluated mesh is sample j; halfway, the mean of its neighbours."""
+    intervals = len(expected) - 1
+    worst = 0.0
+    for j, points in enumerate(expected):
+        set_slider(obj, j / intervals)
+        worst = max(worst, np.abs(animation_io.evaluated_positions(bpy.context, obj)
+                                  - points).max())
+    check(worst < tolerance, f"{what}: at each sample value the mesh is the solved in-between "
+                             f"(worst {worst:.2e})")
+    set_slider(obj, 0.5 / intervals)
+    halfway = np.abs(animation_io.evaluated_positions(bpy.context, obj)
+                     - 0.5 * (expected[0] + expected[1])).max()
+    check(halfway < tolerance, f"{what}: between samples the neighbours crossfade linearly")
+    set_slider(obj, 0.0)
+
+
+def bar_twist():
+    print("morph: the bar from Basis to a Simple Deform twist")
+    scene.clear_scene()
+    bar, _empty = scene.bar_scene(degrees=0)
+    rest = positions(bar)
+    twist = deform_key(bar, 'TWIST', np.radians(120))
+    set_targets(bar, [twist], inbetweens=3)
+    scene.activate(bar)
+    bpy.ops.object.tetdeform_morph()
+    names = animation_io.owned_keys(bar, NAME)
+    check(names == [f"{NAME} {j:03d}" for j in range(1, 5)], "4 in-between keys (Basis is 0)")
+    check(NAME in bar.keys() and bar.id_properties_ui(NAME).as_dict()["max"] == 1.0,
+          "the slider is a custom property 0..1")
+    drivers = bar.data.shape_keys.animation_data.drivers
+    check(len(drivers) == 4 and all(d.driver.is_simple_expression for d in drivers),
+          "one driver per key, all simple expressions (no Python needed)")
+    expected = reference(bar, [rest, positions(bar, twist)], 3)
+    check(np.abs(expected[-1] - positions(bar, twist)).max() < 1e-6, "sample 1 is the twist")
+    slider_shows(bar, expected, "twist")
+    check(np.array_equal(positions(bar), rest), "the mesh is unchanged")
+    s = bar.tetdeform_morph
+    check(s.stat_inverted == 0 and s.stat_min_det > 0 and s.stat_samples == 5,
+          f"the panel's figures: 5 samples, min det J {s.stat_min_det:.3f}")
+    return bar, rest, twist, expected
+
+
+def keyed_slider_plays(bar, expected):
+    print("morph: the slider keyed on frames 1..5 plays the in-betweens; save and reload")
+    for frame, j in ((1, 0), (5, 4)):
+        bar[NAME] = j / 4
+        bar.keyframe_insert(f'["{NAME}"]', frame=frame)
+    for point in bar.animation_data.action.fcurves[0].keyframe_points:
+        point.interpolation = 'LINEAR'
+    path = os.path.join(TMP, "morph.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    bar = bpy.data.objects["Bar"]
+    worst = 0.0
+    for frame in range(1, 6):
+        bpy.context.scene.frame_set(frame)
+        worst = max(worst, np.abs(animation_io.evaluated_positions(bpy.context, bar)
+                                  - expected[frame - 1]).max())
+    check(worst < 1e-5, f"after reloading, frame f shows sample f - 1 (worst {worst:.2e})")
+    bar.animation_data_clear()
+    return bar
+
+
+def chain(bar, rest, twist):
+    print("morph: Basis -> twist -> bend is one sequence; morphing again replaces the keys")
+    bend = deform_key(bar, 'BEND', np.radians(60), axis='Y')
+    set_targets(bar, [twist, bend], inbetweens=2)
+    before = len(bar.data.shape_keys.key_blocks) - len(animation_io.owned_keys(bar, NAME))
+    scene.activate(bar)
+    bpy.ops.object.tetdeform_morph()
+    names = animation_io.owned_keys(bar, NAME)
+    check(len(names) == 6 and len(bar.data.shape_keys.key_blocks) == before + 6,
+          "the 4 old in-betweens were replaced by 6 (2 segments of 3)")
+    check(len(bar.data.shape_keys.animation_data.drivers) == 6, "and so were their drivers")
+    expected = reference(bar, [rest, positions(bar, twist), positions(bar, bend)], 2)
+    check(np.abs(expected[3] - positions(bar, twist)).max() < 1e-6
+          and np.abs(expected[6] - positions(bar, bend)).max() < 1e-6,
+          "the states are met exactly at 0.5 and 1")
+    slider_shows(bar, expected, "chain")
+
+
+def to_object(bar, rest, twist):
+    print("morph: to an object of the same topology; one that differs is refused")
+    copy = bar.copy()
+    copy.data = bar.data.copy()
+    copy.shape_key_clear()
+    copy.data.vertices.foreach_set("co", positions(bar, twist).astype(np.float32).ravel())
+    bpy.context.collection.objects.link(copy)
+    set_targets(bar, [copy], inbetweens=1)
+    scene.activate(bar)
+    bpy.ops.object.tetdeform_morph()
+    set_slider(bar, 1.0)
+    check(np.abs(animation_io.evaluated_positions(bpy.context, bar)
+                 - positions(bar, twist)).max() < 1e-5, "slider 1 is the object's shape")
+    bpy.ops.mesh.primitive_cube_add()
+    set_targets(bar, [bpy.context.active_object], inbetweens=1)
+    scene.activate(bar)
+    expect_error(bpy.ops.object.tetdeform_morph, "topology")
+
+
+def errors(bar):
+    print("morph: errors")
+    set_targets(bar, [], inbetweens=1)
+    expect_error(bpy.ops.object.tetdeform_morph, "no to shape")
+    set_targets(bar, ["Missing"], inbetweens=1)
+    expect_error(bpy.ops.object.tetdeform_morph, "does not exist")
+    set_targets(bar, [f"{NAME} 001"], inbetweens=1)
+    expect_error(bpy.ops.object.tetdeform_morph, "own in-between")
+
+
+def suzanne():
+    print("morph: Suzanne in a voxel cage to a key; the endpoints are exact")
+    scene.clear_scene()
+    suzanne, _empty = scene.suzanne_scene()
+    rest = positions(suzanne)
+    twist = deform_key(suzanne, 'TWIST', np.radians(50), axis='Y')
+    set_targets(suzanne, [twist], inbetweens=3)
+    scene.activate(suzanne)
+    bpy.ops.object.tetdeform_morph()
+    check(suzanne.tetdeform_morph.stat_residual > 0, "the cage does not fit the key by itself "
+          f"(residual {suzanne.tetdeform_morph.stat_residual:.3g}), the residual is blended in")
+    expected = reference(suzanne, [rest, positions(suzanne, twist)], 3)
+    check(np.abs(expected[-1] - positions(suzanne, twist)).max() < 1e-6, "sample 1 is the key")
+    check(np.abs(expected[0] - rest).max() < 1e-6, "sample 0 is the rest shape")
+    slider_shows(suzanne, expected, "suzanne")
+
+
+bar, rest, twist, expected = bar_twist()
+bar = keyed_slider_plays(bar, expected)
+chain(bar, rest, twist)
+to_object(bar, rest, twist)
+errors(bar)
+suzanne()
+print("test_morph: all passed")
