@@ -49,7 +49,7 @@ class CheckingLayout:
 
 def draw_all(context):
     shown = []
-    for panel_class in addon.ui._classes:
+    for panel_class in addon.ui._classes + addon.bake._classes + addon.morph._classes:
         if not issubclass(panel_class, bpy.types.Panel) or not panel_class.poll(context):
             continue
         panel = type("Drawn", (), {"layout": CheckingLayout(shown)})()
@@ -75,4 +75,8 @@ check(("list", "handles") in shown and ("prop_search", "anchor_group") in shown,
 bar.data.vertices.add(1)
 check(any(text.startswith("Stale bind") for kind, text in draw_all(bpy.context) if kind == "label"),
       "a stale bind is flagged in the panel")
+check(("operator", "object.tetdeform_bake") in shown and ("prop", "output") in shown,
+      "the Bake Handles panel shows its settings and button")
+check(("operator", "object.tetdeform_morph") in shown and ("list", "targets") in shown,
+      "the Morph panel shows its To list and button")
 print("test_ui: all passed")
