@@ -137,6 +137,18 @@ def save_reload(reference):
     return bpy.data.objects["Bar"]
 
 
+def cancelled(bar):
+    print("bake: Esc (a cancelled job) changes nothing")
+    before = bar.data.shape_keys.key_blocks.keys()
+    bpy.context.scene.frame_set(3)
+    run = bake.BakeRun(bpy.context, bar)
+    job = run.next_job()
+    job.cancel()
+    run.abort()
+    check(bar.data.shape_keys.key_blocks.keys() == before and bpy.context.scene.frame_current == 3,
+          "no key was written and the frame is back")
+
+
 def unreachable_frame(bar):
     print("bake: an unreachable frame stops the bake, the frames before it are kept")
     empty = bar.tetdeform.handles[0].control
@@ -193,6 +205,7 @@ bake_to_keys(bar, rest, reference)
 rebake_replaces(bar, reference)
 bake_to_point_cache(bar, rest, reference)
 bar = save_reload(reference)
+cancelled(bar)
 unreachable_frame(bar)
 errors(bar)
 print("test_bake: all passed")
