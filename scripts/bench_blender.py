@@ -78,7 +78,7 @@ def main():
     helpers = scene.enable_addon().helpers
     folder = tempfile.mkdtemp(prefix="tetdeform_bench_")
     sphere = sphere_scene(options.segments, options.rings, options.resolution)
-    _kind, tets, vertices, _ = helpers.bind_summary(sphere)
+    _kind, tets, vertices = helpers.bind_summary(sphere)
     rows = []
     for output in ('POINT_CACHE', 'KEYS'):
         runs = [bake_once(sphere, output, folder) for _ in range(options.repeats)]
