@@ -81,6 +81,31 @@ def remove_bake(obj, prefix):
     animation_io.remove_modifier(obj, prefix, 'MESH_CACHE')
 
 
+def _pause_bake(obj, prefix):
+    """Switches off the previous bake's Mesh Cache modifier and keys while baking anew: each
+    frame change would evaluate them on the whole mesh, only to be replaced. Returns what to
+    switch back on if the bake is cancelled."""
+    paused = []
+    modifier = obj.modifiers.get(prefix)
+    if modifier is not None and modifier.type == 'MESH_CACHE' and modifier.show_viewport:
+        modifier.show_viewport = False
+        paused.append(("modifier", prefix))
+    keys = obj.data.shape_keys
+    for name in animation_io.owned_keys(obj, prefix):
+        if not keys.key_blocks[name].mute:
+            keys.key_blocks[name].mute = True
+            paused.append(("key", name))
+    return paused
+
+
+def _resume_bake(obj, paused):
+    for kind, name in paused:
+        if kind == "modifier" and name in obj.modifiers:
+            obj.modifiers[name].show_viewport = True
+        elif kind == "key" and obj.data.shape_keys and name in obj.data.shape_keys.key_blocks:
+            obj.data.shape_keys.key_blocks[name].mute = False
+
+
 def _unreached(frame, result):
     """Why frame's result is refused, in words."""
     stats, options = result.stats, result.problem.options
@@ -156,6 +181,7 @@ class BakeRun:
         self.started = time.perf_counter()
         self._job = None
         self._reads = FrozenReads()
+        self._paused = _pause_bake(obj, self.prefix)
 
     def object(self):
         obj = bpy.data.objects.get(self.object_name)
@@ -203,6 +229,9 @@ class BakeRun:
     cancel_message = "Bake cancelled: nothing was changed"
 
     def abort(self):
+        obj = bpy.data.objects.get(self.object_name)
+        if obj is not None:
+            _resume_bake(obj, self._paused)
         self._restore_frame()
 
     def finish(self):

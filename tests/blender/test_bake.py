@@ -147,6 +147,9 @@ def cancelled(bar):
     run.abort()
     check(bar.data.shape_keys.key_blocks.keys() == before and bpy.context.scene.frame_current == 3,
           "no key was written and the frame is back")
+    blocks = bar.data.shape_keys.key_blocks
+    check(not any(blocks[name].mute for name in animation_io.owned_keys(bar, bake.DEFAULT_PREFIX)),
+          "the previous bake's keys are on again")
 
 
 def unreachable_frame(bar):

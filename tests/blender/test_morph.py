@@ -20,17 +20,6 @@ NAME = morph.DEFAULT_NAME
 TMP = tempfile.mkdtemp(prefix="tetdeform_morph_")
 
 
-def deform_key(obj, method, angle, axis='Z'):
-    """A shape key made by Blender's Simple Deform modifier, applied as a shape key."""
-    scene.activate(obj)
-    modifier = obj.modifiers.new(method.title(), 'SIMPLE_DEFORM')
-    modifier.deform_method, modifier.angle, modifier.deform_axis = method, angle, axis
-    bpy.ops.object.modifier_apply_as_shapekey(modifier=modifier.name)
-    key = obj.data.shape_keys.key_blocks[modifier.name]
-    key.value = 0.0
-    return key.name
-
-
 def set_targets(obj, names, inbetweens):
     settings = obj.tetdeform_morph
     settings.targets.clear()
@@ -89,7 +78,7 @@ def bar_twist():
     scene.clear_scene()
     bar, _empty = scene.bar_scene(degrees=0)
     rest = positions(bar)
-    twist = deform_key(bar, 'TWIST', np.radians(120))
+    twist = scene.simple_deform_key(bar, 'TWIST', 120)
     set_targets(bar, [twist], inbetweens=3)
     scene.activate(bar)
     bpy.ops.object.tetdeform_morph()
@@ -133,7 +122,7 @@ def keyed_slider_plays(bar, expected):
 
 def chain(bar, rest, twist):
     print("morph: Basis -> twist -> bend is one sequence; morphing again replaces the keys")
-    bend = deform_key(bar, 'BEND', np.radians(60), axis='Y')
+    bend = scene.simple_deform_key(bar, 'BEND', 60, axis='Y')
     set_targets(bar, [twist, bend], inbetweens=2)
     before = len(bar.data.shape_keys.key_blocks) - len(animation_io.owned_keys(bar, NAME))
     scene.activate(bar)
@@ -183,7 +172,7 @@ def suzanne():
     scene.clear_scene()
     suzanne, _empty = scene.suzanne_scene()
     rest = positions(suzanne)
-    twist = deform_key(suzanne, 'TWIST', np.radians(50), axis='Y')
+    twist = scene.simple_deform_key(suzanne, 'TWIST', 50, axis='Y')
     set_targets(suzanne, [twist], inbetweens=3)
     scene.activate(suzanne)
     bpy.ops.object.tetdeform_morph()
