@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The demo: sets up and builds if needed, then runs scripts/demo_scene.py in Blender headless.
-# A bar bent by an Empty and Suzanne deformed in a voxel cage; writes out/demo.blend (with the
-# result shape keys), out/rest.png, out/deformed.png, out/distortion.png and out/stats.json,
-# and prints the solver's figures. Usage: bash scripts/demo.sh [out-dir]
+# A bar bent by an Empty and Suzanne deformed in a voxel cage, and a bar morphed to a twist (its
+# slider keyed over frames 1-48); writes out/demo.blend (with the result shape keys and the
+# playing morph), out/rest.png, out/deformed.png, out/distortion.png, out/morph_filmstrip.png
+# and out/stats.json, and prints the solver's figures. Usage: bash scripts/demo.sh [out-dir]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="$(realpath -m "${1:-out}")"

@@ -3,9 +3,11 @@
     blender -b --factory-startup --python-exit-code 1 --python scripts/demo_scene.py -- --out out
 
 A bar (bound as a mesh: filled with tets) is bent a quarter circle by an Empty, and Suzanne (open
-and non-manifold: bound in a voxel cage) turns an ear up. Writes out/demo.blend with the result
-shape keys, Workbench renders of the rest and deformed shapes and of the distortion, and prints
-the solver's figures. The scene builders are also used by tests/blender.
+and non-manifold: bound in a voxel cage) turns an ear up. A third bar morphs from Basis to a
+150 degree Simple Deform twist, its Morph slider keyed over frames 1-48. Writes out/demo.blend
+with the result shape keys and the playing morph, Workbench renders of the rest and deformed
+shapes, of the distortion, and a filmstrip of the morph's in-betweens next to the linear blend
+(morph_filmstrip.png), and prints the solver's figures. The scene builders are also used by tests/blender.
 """
 import argparse
 import json
@@ -15,11 +17,15 @@ import sys
 
 import addon_utils
 import bpy
+import numpy as np
 from mathutils import Matrix, Vector
 
 # Slender enough that LSD keeps the volume within 1% through a quarter-circle bend.
 BAR_CELLS = (4, 4, 24)
 BAR_SIZE = (1.0, 1.0, 6.0)
+# The morph demo's twist: far enough that a linear blend visibly pinches the bar.
+MORPH_TWIST_DEGREES = 150
+FILMSTRIP_T = (0.0, 0.25, 0.5, 0.75, 1.0)
 
 
 def script_args():
@@ -116,6 +122,44 @@ def key_bend(bar, empty, frames, degrees=90.0):
         empty.keyframe_insert("rotation_euler", frame=frame)
 
 
+def simple_deform_key(obj, method, degrees, axis='Z'):
+    """A shape key made by Blender's Simple Deform modifier (TWIST, BEND, ...) applied as a
+    shape key (named after the method, value 0); returns its name."""
+    activate(obj)
+    modifier = obj.modifiers.new(method.title(), 'SIMPLE_DEFORM')
+    modifier.deform_method, modifier.deform_axis = method, axis
+    modifier.angle = math.radians(degrees)
+    bpy.ops.object.modifier_apply_as_shapekey(modifier=modifier.name)
+    key = obj.data.shape_keys.key_blocks[modifier.name]
+    key.value = 0.0
+    return key.name
+
+
+def morph_scene(location=(0.0, 0.0, 0.0), degrees=MORPH_TWIST_DEGREES, inbetweens=7,
+                frames=(1, 48)):
+    """A bar morphed from Basis to a Simple Deform twist, its slider keyed from 0 on the first
+    to 1 on the last of `frames`: it plays."""
+    bpy.ops.mesh.tetdeform_bar_add(cells=BAR_CELLS, size=BAR_SIZE)
+    bar = bpy.context.active_object
+    bar.name = "Morph Bar"
+    bar.location = location
+    bpy.context.view_layer.update()
+    bind(bar, 'TETRAHEDRALIZE', quality=2.0, max_volume=0.0005)
+    twist = simple_deform_key(bar, 'TWIST', degrees)
+    settings = bar.tetdeform_morph
+    settings.targets.add().shape_key = twist
+    settings.inbetweens = inbetweens
+    activate(bar)
+    bpy.ops.object.tetdeform_morph()
+    name = settings.name
+    for frame, value in zip(frames, (0.0, 1.0)):
+        bar[name] = value
+        bar.keyframe_insert(f'["{name}"]', frame=frame)
+    for point in bar.animation_data.action.fcurves[0].keyframe_points:
+        point.interpolation = 'LINEAR'
+    return bar, twist
+
+
 def suzanne_scene(location=(0.0, 0.0, 0.0), scale=1.0):
     """Suzanne in a voxel cage: the chin is anchored and the left ear turns up."""
     bpy.ops.mesh.primitive_monkey_add(location=location)
@@ -181,6 +225,48 @@ def render(scene, path, color_type):
     bpy.ops.render.render(write_still=True)
 
 
+def render_filmstrip(bar, twist, path):
+    """LSD in-betweens of the morph bar (top row) next to the linear blend of Basis and the
+    twist key (bottom row) at t = FILMSTRIP_T, rendered with Workbench in a scene of its own."""
+    keys = bar.data.shape_keys.key_blocks
+    basis = shape_positions(keys["Basis"])
+    target = shape_positions(keys[twist])
+    intervals = bar.tetdeform_morph.inbetweens + 1  # one segment: sample j at t = j / intervals
+    film = bpy.data.scenes.new("Filmstrip")
+    for column, t in enumerate(FILMSTRIP_T):
+        j = round(t * intervals)
+        lsd = basis if j == 0 else shape_positions(keys[f"{bar.tetdeform_morph.name} {j:03d}"])
+        for row, points in enumerate((lsd, (1 - t) * basis + t * target)):
+            copy = bpy.data.objects.new(f"Filmstrip {row} {column}", bar.data.copy())
+            copy.shape_key_clear()
+            copy.data.vertices.foreach_set("co", points.astype(np.float32).ravel())
+            copy.data.update()
+            copy.location = (column * 2.6, 0.0, -row * 7.6)
+            copy.color = (0.85, 0.55, 0.3, 1.0) if row == 0 else (0.55, 0.6, 0.7, 1.0)
+            film.collection.objects.link(copy)
+    setup_render(film, resolution=(1300, 1200))
+    film.display.shading.color_type = 'OBJECT'
+    camera = film.camera
+    camera.data.type = 'ORTHO'
+    camera.data.ortho_scale = 16.5
+    camera.location = (5.2, -30.0, 1.5)  # looking 4 degrees down at the rows centred on z = -0.6
+    camera.rotation_euler = (math.radians(86), 0.0, 0.0)
+    film.render.filepath = path
+    bpy.ops.render.render(write_still=True, scene=film.name)
+    for obj in list(film.collection.objects):
+        data = obj.data
+        bpy.data.objects.remove(obj)
+        if isinstance(data, bpy.types.Mesh):
+            bpy.data.meshes.remove(data)
+    bpy.data.scenes.remove(film)
+
+
+def shape_positions(key):
+    co = np.empty(len(key.data) * 3, dtype=np.float64)
+    key.data.foreach_get("co", co)
+    return co.reshape(-1, 3)
+
+
 def main():
     parser = argparse.ArgumentParser(prog="demo_scene.py")
     parser.add_argument("--out", default="out")
@@ -194,6 +280,8 @@ def main():
     for obj in (bar, suzanne):
         solve(obj, use_heat_map=True)
         obj.data.color_attributes.active_color = obj.data.color_attributes["TetDeform Distortion"]
+    morph_bar, twist = morph_scene(location=(-7.0, 0.0, 0.0))
+    morph_bar.hide_render = True  # not in the solve renders; plays in demo.blend (frames 1-48)
 
     print("\nTetDeform demo")
     report = {}
@@ -213,9 +301,21 @@ def main():
     render(scene, os.path.join(out, "deformed.png"), 'OBJECT')
     render(scene, os.path.join(out, "distortion.png"), 'VERTEX')
     scene.display.shading.color_type = 'OBJECT'
+    render_filmstrip(morph_bar, twist, os.path.join(out, "morph_filmstrip.png"))
+    s = morph_bar.tetdeform_morph
+    print(f"  {morph_bar.name}: morph Basis -> {MORPH_TWIST_DEGREES} degree twist, "
+          f"{s.stat_samples} samples in {s.stat_seconds:.2f} s, min det J {s.stat_min_det:.4f}, "
+          f"{s.stat_inverted} inverted; slider '{s.name}' keyed over frames 1-48")
+    report[morph_bar.name] = {"samples": s.stat_samples, "seconds": s.stat_seconds,
+                              "min_det": s.stat_min_det, "inverted": s.stat_inverted}
+    with open(os.path.join(out, "stats.json"), "w") as f:
+        json.dump(report, f, indent=2)
+    morph_bar.hide_render = False
+    scene.frame_start, scene.frame_end = 1, 48
     bpy.context.preferences.filepaths.save_version = 0  # no demo.blend1 backups
     bpy.ops.wm.save_as_mainfile(filepath=os.path.join(out, "demo.blend"))
-    print(f"  wrote {out}/: demo.blend, rest.png, deformed.png, distortion.png, stats.json")
+    print(f"  wrote {out}/: demo.blend, rest.png, deformed.png, distortion.png, "
+          "morph_filmstrip.png, stats.json")
 
 
 if __name__ == "__main__":
