@@ -95,6 +95,35 @@ def key_frames(obj, names, frames):
         curve.update()
 
 
+def copy_key_animation(source, target, names):
+    """Gives target's shape keys `names` the keyframes of the source's keys of the same name
+    (value, handles, interpolation; in bulk), e.g. the per-frame keys of a baked sequence;
+    keys whose source value is not animated stay as they are. Returns how many were copied."""
+    animation = source.data.shape_keys.animation_data
+    if animation is None or animation.action is None:
+        return 0
+    copied = 0
+    for name in names:
+        curve = animation.action.fcurves.find(_value_path(name))
+        if curve is None or not len(curve.keyframe_points):
+            continue
+        action = _action(target.data.shape_keys)
+        old = action.fcurves.find(_value_path(name))
+        if old is not None:
+            action.fcurves.remove(old)
+        new = action.fcurves.new(_value_path(name), action_group="TetDeform")
+        count = len(curve.keyframe_points)
+        new.keyframe_points.add(count)
+        for attribute, width in (("co", 2), ("handle_left", 2), ("handle_right", 2),
+                                 ("interpolation", 1)):
+            values = np.empty(count * width, dtype=np.float32 if width == 2 else np.int32)
+            curve.keyframe_points.foreach_get(attribute, values)
+            new.keyframe_points.foreach_set(attribute, values)
+        new.update()
+        copied += 1
+    return copied
+
+
 def drive_keys(obj, names, property_name, centres, width):
     """Drives shape keys names[i] by the object's custom property `property_name` (clamped to
     0..1): a hat of half-width `width` around centres[i], so that neighbouring keys crossfade

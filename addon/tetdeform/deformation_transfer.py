@@ -1,0 +1,289 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Transfer: a source object's shape keys given to the active object (Song & Liu, Sec. 5.3,
+Eq. 7), tet by tet, so that the target deforms the way the source does with its own
+proportions. Settings: Object.tetdeform_transfer.
+
+Same Topology (the paper's case): source and target have the same vertices and faces (two
+proportions of one character); the target's tets are the source's, filled flip-free inside the
+target's surface (td.compatible_state). Overlap: any two bound objects whose rest shapes overlap
+in the scene (a body and its clothing, a base mesh and a sculpted variant); the target's tet
+vertices follow the source's deformation through the source's tets, and each target tet takes
+the gradient of that map (td.transfer). The results are target shape keys named as the
+source's; the mesh itself is never changed."""
+import sys
+import time
+
+import bpy
+import numpy as np
+from bpy.props import BoolProperty, EnumProperty, IntProperty, PointerProperty, StringProperty
+from bpy.types import Operator, Panel, PropertyGroup
+
+from . import animation_io, helpers, morph, operators, shapes, ui
+
+
+def _td():
+    return sys.modules[__package__]
+
+
+class TetDeformTransferSettings(PropertyGroup):
+    source: PointerProperty(
+        name="Source", type=bpy.types.Object, poll=lambda self, ob: ob.type == 'MESH',
+        description="The bound object whose shape keys are transferred to this one")
+    shape_key: StringProperty(
+        name="Key", description="The source's shape key to transfer (empty: all of its keys)")
+    correspondence: EnumProperty(
+        name="Match", default='COMPATIBLE',
+        items=(('COMPATIBLE', "Same Topology",
+                "Source and target have the same vertices and faces; the target takes the "
+                "source's tets"),
+               ('OVERLAP', "Overlap",
+                "Any two bound objects overlapping in the scene: each target tet takes the "
+                "deformation of the source where it lies")))
+    # --- the last transfer, shown in the panel ---
+    has_stats: BoolProperty(default=False)
+    stat_keys: IntProperty(name="Keys")
+    stat_seconds: StringProperty(name="Time")
+    stat_unmatched: IntProperty(name="Unmatched Tets")
+    stat_tets: IntProperty(name="Target Tets")
+    stat_volume: StringProperty(name="Volume Ratios")
+
+
+# --- the two sides --------------------------------------------------------------------------
+
+class Side:
+    """One object of a transfer: its tet mesh in world coordinates (the solve frame plus the
+    object's location, so that two objects meet where they stand in the scene), its embedding
+    (cage binds), and the way back to its object space."""
+
+    def __init__(self, obj, embedding=None):
+        self.name, self.count = obj.name, len(obj.data.vertices)
+        self.frame = operators._solve_frame(obj)
+        self.offset = np.array(obj.matrix_world.translation)
+        self.embedding = embedding
+        self.mesh = None
+
+    @classmethod
+    def bound(cls, obj, role):
+        """The side of obj's stored bind (refused when obj is not bound or the bind is stale)."""
+        try:
+            object_mesh, embedding, _rest = operators.load_current_bind(obj)
+        except operators.UserError as error:
+            raise operators.UserError(f"The {role} '{obj.name}': {error}") from None
+        side = cls(obj, embedding)
+        side.mesh = _td().TetMesh(side.world(object_mesh.vertices), object_mesh.tets,
+                                  object_mesh.num_surface_vertices)
+        return side
+
+    def world(self, object_points):
+        """(n, 3) object-space points in world coordinates."""
+        return self.frame.points(object_points) + self.offset
+
+    def object_points(self, tet_positions):
+        """The object's vertices (object space) at tet positions (world)."""
+        points = (tet_positions[:self.count] if self.embedding is None
+                  else self.embedding.apply(tet_positions))
+        return self.frame.object_points(points - self.offset)
+
+
+def _source(obj):
+    source = obj.tetdeform_transfer.source
+    if source is None:
+        raise operators.UserError("Pick the Source: the bound object whose keys to transfer")
+    if source == obj:
+        raise operators.UserError("The source must be another object than the target (the "
+                                  "active object)")
+    if not source.users_scene:
+        raise operators.UserError(f"The source '{source.name}' is in no scene (was it deleted?)")
+    return source
+
+
+def _source_keys(source, name):
+    """[(key name, object-space positions)] of the source keys to transfer, checked."""
+    keys = source.data.shape_keys
+    if keys is None or len(keys.key_blocks) < 2:
+        raise operators.UserError(f"The source '{source.name}' has no shape keys to transfer")
+    if name:
+        chosen = keys.key_blocks.get(name)
+        if chosen is None:
+            raise operators.UserError(f"The shape key '{name}' does not exist on "
+                                      f"'{source.name}'")
+        if chosen == keys.reference_key:
+            raise operators.UserError(f"'{name}' is the Basis of '{source.name}': pick a key "
+                                      "that moves it (or none, for all of them)")
+        blocks = [chosen]
+    else:
+        blocks = [k for k in keys.key_blocks if k != keys.reference_key]
+    rest = helpers.vertex_positions(source.data)
+    found = []
+    for key in blocks:
+        positions = helpers.shape_key_positions(key)
+        operators._check_finite(source, positions, f"the shape key '{key.name}'")
+        if not np.array_equal(positions, rest):
+            found.append((key.name, positions))
+    if not found:
+        raise operators.UserError(f"No shape key of '{source.name}' moves it: nothing to "
+                                  "transfer")
+    return found
+
+
+# --- the solve (worker thread) ------------------------------------------------------------
+
+class TransferProblem:
+    """One source key transferred; gathered on the main thread, solve() runs on the worker
+    (through operators.SolveJob) and touches no bpy data."""
+
+    def __init__(self, source, target, key_name, key_surface, anchors, correspondence):
+        self.source, self.target = source, target
+        self.key_name, self.key_surface = key_name, key_surface
+        self.anchors, self.correspondence = anchors, correspondence
+
+    def solve(self, progress=None, cancel=None):
+        deformed, _residual = shapes.tet_state(self.source.mesh, self.source.embedding,
+                                               self.key_surface, f"the key '{self.key_name}'")
+        result = _td().transfer(self.source.mesh, deformed, self.target.mesh,
+                                anchors=self.anchors, correspondence=self.correspondence,
+                                cancel=cancel)
+        if progress is not None:
+            progress(1, result.stats["energy"])
+        return result
+
+
+class TransferRun:
+    """Gathers the transfer, runs one job per source key and writes the target's keys."""
+
+    cancel_message = "Transfer cancelled: nothing was changed"
+
+    def __init__(self, context, obj):
+        settings = obj.tetdeform_transfer
+        source_obj = _source(obj)
+        keys = _source_keys(source_obj, settings.shape_key)
+        self.source = Side.bound(source_obj, "source")
+        self.correspondence = settings.correspondence.lower()
+        if settings.correspondence == 'COMPATIBLE':
+            self.target = self._compatible_target(obj, source_obj)
+        else:
+            self.target = Side.bound(obj, "target")
+        anchors = None
+        if obj.tetdeform.anchor_group:
+            anchors = morph._anchor_vertices(obj, self.target.embedding,
+                                             obj.tetdeform.anchor_group)
+        self.problems = [TransferProblem(self.source, self.target, name,
+                                         self.source.world(points), anchors, self.correspondence)
+                         for name, points in keys]
+        self.object_name = obj.name
+        self.total = len(self.problems)
+        self.results = []
+        self._started = time.perf_counter()
+
+    def _compatible_target(self, obj, source_obj):
+        """The target with the source's tets, its interior filled flip-free."""
+        if self.source.embedding is not None:
+            raise operators.UserError("Same Topology gives the target the source's tets, so the "
+                                      f"source '{source_obj.name}' must be bound as a Mesh; for "
+                                      "a cage bind use Overlap")
+        shapes.check_same_topology(source_obj, obj, "Same Topology needs a copy of the source "
+                                                    "with only its vertices moved; use Overlap")
+        rest = helpers.vertex_positions(obj.data)
+        operators._check_finite(obj, rest, f"'{obj.name}'")
+        target = Side(obj)
+        filled, _ = shapes.tet_state(self.source.mesh, None, target.world(rest),
+                                     f"'{obj.name}' with the tets of '{source_obj.name}'")
+        target.mesh = _td().TetMesh(filled, self.source.mesh.tets,
+                                    self.source.mesh.num_surface_vertices)
+        return target
+
+    def next_job(self):
+        if len(self.results) == len(self.problems):
+            return None
+        self._job = operators.SolveJob(self.problems[len(self.results)])
+        self._job.start()
+        return self._job
+
+    def progress(self):
+        return len(self.results)
+
+    def accept(self, result):
+        problem = self.problems[len(self.results)]
+        if not result.ok:
+            raise operators.UserError(f"The key '{problem.key_name}' could not be transferred "
+                                      f"without inverting a tet ({result.stats['message']}); "
+                                      "nothing was changed")
+        if result.stats["unmatched"] == self.target.mesh.num_tets:
+            raise operators.UserError(f"'{self.target.name}' and '{self.source.name}' do not "
+                                      "overlap: Overlap needs the target's rest shape where the "
+                                      "source's is (move one onto the other)")
+        self.results.append(result)
+
+    def abort(self):
+        pass
+
+    def finish(self):
+        obj = bpy.data.objects.get(self.object_name)
+        if obj is None:
+            raise operators.UserError(f"'{self.object_name}' was deleted during the transfer")
+        names = [p.key_name for p in self.problems]
+        points = [self.target.object_points(r.positions) for r in self.results]
+        animation_io.remove_keys(obj, [n for n in names if obj.data.shape_keys and
+                                       n in obj.data.shape_keys.key_blocks])
+        animation_io.add_keys(obj, names, points)
+        source = bpy.data.objects.get(self.source.name)
+        animated = animation_io.copy_key_animation(source, obj, names) if source else 0
+        obj.data.update()
+        settings = obj.tetdeform_transfer
+        settings.has_stats = True
+        settings.stat_keys = len(self.results)
+        settings.stat_seconds = f"{time.perf_counter() - self._started:.2f} s"
+        settings.stat_tets = self.target.mesh.num_tets
+        settings.stat_unmatched = max(r.stats["unmatched"] for r in self.results)
+        settings.stat_volume = ", ".join(f"{r.stats['volume_ratio']:.3f}" for r in self.results)
+        reports = [('INFO', f"Transferred {len(names)} key(s) from '{self.source.name}' to "
+                            f"'{obj.name}': {', '.join(names)}")]
+        if animated:
+            reports.append(('INFO', f"{animated} key(s) keyed as in the source (a baked "
+                                    "sequence plays on the target too)"))
+        if settings.stat_unmatched:
+            reports.append(('WARNING', f"{settings.stat_unmatched} of {settings.stat_tets} target "
+                                       "tets reach outside the source and follow it by "
+                                       "extrapolation"))
+        return reports
+
+
+# --- operator and panel -------------------------------------------------------------------
+
+class OBJECT_OT_tetdeform_transfer(animation_io.ModalJobs, operators._MeshOperator, Operator):
+    """Give this object the source's shape keys, deformed tet by tet the way the source is
+    (Eq. 7); keys of the same name are replaced. Esc cancels"""
+    bl_idname = "object.tetdeform_transfer"
+    bl_label = "Transfer"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    run_class = TransferRun
+
+
+class VIEW3D_PT_tetdeform_transfer(ui._Sidebar, Panel):
+    bl_label = "Transfer"
+    bl_parent_id = "VIEW3D_PT_tetdeform"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        layout = self.layout
+        settings = context.active_object.tetdeform_transfer
+        ui._labelled(layout, "Source", settings, "source")
+        source = settings.source
+        if source is not None and source.data.shape_keys is not None:
+            ui._labelled(layout, "Key", settings, "shape_key",
+                         (source.data.shape_keys, "key_blocks"))
+        ui._labelled(layout, "Match", settings, "correspondence")
+        layout.operator("object.tetdeform_transfer", icon='SHAPEKEY_DATA')
+        if settings.has_stats:
+            animation_io.draw_figures(layout, [
+                ("Keys", str(settings.stat_keys)), ("Time", settings.stat_seconds),
+                ("Target tets", str(settings.stat_tets)),
+                ("Unmatched", str(settings.stat_unmatched)),
+                ("Volume", settings.stat_volume)])
+
+
+_classes = (TetDeformTransferSettings, OBJECT_OT_tetdeform_transfer, VIEW3D_PT_tetdeform_transfer)
+
+register, unregister = animation_io.registration(_classes, "tetdeform_transfer",
+                                                 TetDeformTransferSettings)

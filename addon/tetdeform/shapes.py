@@ -1,0 +1,49 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Shapes given as surfaces (shape keys, objects of the same topology) made into tet states of a
+bind: the compatible-target step the morph and the transfer share."""
+import sys
+
+import numpy as np
+
+from . import operators
+
+
+def _td():
+    return sys.modules[__package__]
+
+
+def topology(mesh):
+    """(vertex count, loop vertices, polygon loop starts) of a Blender mesh."""
+    loops = np.empty(len(mesh.loops), dtype=np.int32)
+    mesh.loops.foreach_get("vertex_index", loops)
+    starts = np.empty(len(mesh.polygons), dtype=np.int32)
+    mesh.polygons.foreach_get("loop_start", starts)
+    return len(mesh.vertices), loops, starts
+
+
+def check_same_topology(obj, other, role):
+    """Refuses `other` unless it has the vertices and faces of obj (only moved vertices)."""
+    count, loops, starts = topology(obj.data)
+    other_count, other_loops, other_starts = topology(other.data)
+    if (count != other_count or not np.array_equal(loops, other_loops)
+            or not np.array_equal(starts, other_starts)):
+        raise operators.UserError(
+            f"The topology of '{other.name}' differs from that of '{obj.name}' ({other_count} "
+            f"against {count} vertices, {len(other_starts)} against {len(starts)} faces, or "
+            f"faces through other vertices): {role}")
+
+
+def tet_state(mesh, embedding, surface, label, metric="lsd"):
+    """(tet positions, residual (#P, 3)) of the bind (mesh, embedding) taking the shape of
+    surface (#P, 3, in the mesh's frame): a mesh bind's surface vertices moved there and its
+    interior untangled (td.compatible_state; residual zero), or a cage fitted to the points
+    (td.fit_cage; residual what the fit leaves)."""
+    try:
+        if embedding is None:
+            return (_td().compatible_state(mesh, surface, metric=metric).positions,
+                    np.zeros_like(surface))
+        fit = _td().fit_cage(mesh, embedding, surface, metric=metric)
+        return fit.positions, np.asarray(fit.residual)
+    except ValueError as error:
+        raise operators.UserError(f"No flip-free tets fill {label}: {error}. Does the shape "
+                                  "intersect itself? Nothing was changed") from None

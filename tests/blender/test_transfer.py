@@ -1,0 +1,180 @@
+"""Transfer (Eq. 7): a bar's bend and twist keys given to a thicker and a thinner copy (same
+topology: the thicker tip turns less, the thinner more, as in the paper's Fig. 7), every key at
+once, Suzanne's key (voxel cage) to a subdivided Suzanne by overlap, and the errors. Target keys
+are relative to Basis; the target's mesh and Basis and the source are never changed."""
+import math
+import os
+import sys
+
+import bpy
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import support  # noqa: E402
+from support import addon, check, expect_error, operators, positions, scene  # noqa: E402
+
+transfer = bpy.ops.object.tetdeform_transfer
+
+
+def bar_with_keys():
+    """The demo bar with a Simple Deform bend key and a twist key (made by Blender)."""
+    bpy.ops.mesh.tetdeform_bar_add(cells=(4, 4, 16), size=(1.0, 1.0, 4.0))
+    bar = bpy.context.active_object
+    bar.name = "Source"
+    scene.bind(bar, 'TETRAHEDRALIZE', quality=2.0, max_volume=0.0005)
+    scene.simple_deform_key(bar, 'BEND', 90, axis='Y')
+    scene.simple_deform_key(bar, 'TWIST', 120)
+    scene.vertex_group(bar, "Bottom", lambda co: co.z < 1e-4)
+    return bar
+
+
+def proportioned_copy(source, name, thickness):
+    """A copy of the source's mesh (no keys) with its cross-section scaled: same topology."""
+    mesh = source.data.copy()
+    obj = bpy.data.objects.new(name, mesh)
+    bpy.context.collection.objects.link(obj)
+    scene.activate(obj)
+    if mesh.shape_keys is not None:
+        obj.shape_key_clear()
+    rest = positions(obj)
+    rest[:, :2] *= thickness
+    mesh.vertices.foreach_set("co", rest.ravel().astype(np.float32))
+    mesh.update()
+    obj.location.x = 3.0 * thickness
+    scene.vertex_group(obj, "Bottom", lambda co: co.z < 1e-4)
+    obj.tetdeform.anchor_group = "Bottom"
+    return obj
+
+
+def tip_turn(rest, key, top):
+    P, Q = rest[top] - rest[top].mean(axis=0), key[top] - key[top].mean(axis=0)
+    U, _, Vt = np.linalg.svd(P.T @ Q)
+    R = (U @ np.diag([1, 1, np.sign(np.linalg.det(U @ Vt))]) @ Vt).T
+    return math.degrees(math.acos(np.clip((np.trace(R) - 1) / 2, -1, 1)))
+
+
+def compatible():
+    print("transfer: a bend key to a thicker and a thinner copy (same topology)")
+    scene.clear_scene()
+    source = bar_with_keys()
+    source_before = {k.name: positions(source, k.name) for k in source.data.shape_keys.key_blocks}
+    rest = positions(source)
+    top = np.flatnonzero(rest[:, 2] > 4 - 1e-4)
+    source_turn = tip_turn(rest, positions(source, "Bend"), top)
+    turns = {}
+    for thickness in (0.67, 1.5):
+        target = proportioned_copy(source, f"Target {thickness}", thickness)
+        target_rest = positions(target)
+        target.tetdeform_transfer.source = source
+        target.tetdeform_transfer.shape_key = "Bend"
+        transfer()
+        keys = target.data.shape_keys.key_blocks
+        check("Bend" in keys and keys["Bend"].relative_key == keys["Basis"],
+              f"'{target.name}' has the key 'Bend', relative to Basis")
+        check(np.array_equal(positions(target), target_rest) and
+              np.array_equal(positions(target, "Basis"), target_rest),
+              "its mesh and Basis are unchanged")
+        turns[thickness] = tip_turn(target_rest, positions(target, "Bend"), top)
+        stats = target.tetdeform_transfer
+        check(stats.stat_keys == 1 and stats.stat_unmatched == 0, "one key, every tet matched")
+    print(f"  tip turns: thinner {turns[0.67]:.1f}, source {source_turn:.1f}, "
+          f"thicker {turns[1.5]:.1f} degrees")
+    check(turns[1.5] < source_turn < turns[0.67],
+          "the thicker bar's tip turns less than the source's, the thinner one's more")
+    for name, before in source_before.items():
+        check(np.array_equal(positions(source, name), before), f"the source's '{name}' is unchanged")
+    return source
+
+
+def all_keys(source):
+    print("transfer: every key at once, and again (replaced, not piled up)")
+    twist = source.data.shape_keys.key_blocks["Twist"]
+    for frame, value in ((1, 0.0), (10, 1.0)):  # an animated key, as a bake's are
+        twist.value = value
+        twist.keyframe_insert("value", frame=frame)
+    target = proportioned_copy(source, "All Keys", 1.2)
+    target.tetdeform_transfer.source = source
+    target.tetdeform_transfer.shape_key = ""
+    transfer()
+    names = [k.name for k in target.data.shape_keys.key_blocks]
+    check(names == ["Basis", "Bend", "Twist"], f"keys {names}")
+    curve = target.data.shape_keys.animation_data.action.fcurves.find(
+        'key_blocks["Twist"].value')
+    check(curve is not None and [tuple(p.co) for p in curve.keyframe_points] ==
+          [(1.0, 0.0), (10.0, 1.0)], "the Twist key is keyed as in the source")
+    bpy.context.scene.frame_set(10)
+    shown = addon.animation_io.evaluated_positions(bpy.context, target)
+    check(np.abs(shown - positions(target, "Twist")).max() < 1e-5,
+          "at frame 10 the target shows its transferred twist")
+    bpy.context.scene.frame_set(1)
+    first = positions(target, "Twist").copy()
+    transfer()
+    names = [k.name for k in target.data.shape_keys.key_blocks]
+    check(names == ["Basis", "Bend", "Twist"] and
+          np.abs(positions(target, "Twist") - first).max() < 1e-6,
+          "transferring again replaces the keys with the same result")
+    return target
+
+
+def overlap():
+    print("transfer: Suzanne's key (voxel cage) to a subdivided Suzanne by overlap")
+    scene.clear_scene()
+    suzanne, empty = scene.suzanne_scene()
+    scene.solve(suzanne)
+    suzanne.data.shape_keys.key_blocks["TetDeform"].name = "Ear Up"
+    rest = positions(suzanne)
+    ear = np.flatnonzero(rest[:, 0] > 0.9)
+    source_move = (positions(suzanne, "Ear Up")[ear] - rest[ear]).mean(axis=0)
+    bpy.ops.mesh.primitive_monkey_add()
+    dense = bpy.context.active_object
+    dense.name = "Dense"
+    dense.modifiers.new("Subdivision", 'SUBSURF').levels = 1
+    bpy.ops.object.modifier_apply(modifier="Subdivision")
+    scene.bind(dense, 'VOXEL_CAGE', cage_resolution=16)
+    dense.tetdeform_transfer.source = suzanne
+    dense.tetdeform_transfer.correspondence = 'OVERLAP'
+    transfer()
+    dense_rest = positions(dense)
+    dense_ear = np.flatnonzero(dense_rest[:, 0] > 0.9)
+    move = (positions(dense, "Ear Up")[dense_ear] - dense_rest[dense_ear]).mean(axis=0)
+    print(f"  ear moved {np.round(move, 3)} (source {np.round(source_move, 3)})")
+    check(np.linalg.norm(move - source_move) < 0.1 * np.linalg.norm(source_move),
+          "the dense Suzanne's ear moves as the source's did (within 10%)")
+    check(dense.tetdeform_transfer.stat_unmatched < dense.tetdeform_transfer.stat_tets,
+          f"{dense.tetdeform_transfer.stat_unmatched} unmatched target tets reported")
+    return suzanne, dense
+
+
+def errors(suzanne, dense):
+    print("transfer: the errors")
+    settings = dense.tetdeform_transfer
+    settings.source = None
+    expect_error(transfer, "pick the source")
+    settings.source = dense
+    expect_error(transfer, "another object")
+    settings.source = suzanne
+    settings.shape_key = "Nowhere"
+    expect_error(transfer, "does not exist")
+    settings.shape_key = ""
+    settings.correspondence = 'COMPATIBLE'
+    expect_error(transfer, "bound as a Mesh")  # Suzanne is a cage bind
+    dense.location.x += 50.0
+    bpy.context.view_layer.update()
+    settings.correspondence = 'OVERLAP'
+    keys_before = [k.name for k in dense.data.shape_keys.key_blocks]
+    expect_error(transfer, "do not overlap")
+    check([k.name for k in dense.data.shape_keys.key_blocks] == keys_before,
+          "nothing was written")
+    scene.clear_scene()
+    source = bar_with_keys()
+    bpy.ops.mesh.tetdeform_bar_add(cells=(2, 2, 8), size=(1.0, 1.0, 4.0))
+    other = bpy.context.active_object
+    other.tetdeform_transfer.source = source
+    expect_error(transfer, "topology")
+
+
+source = compatible()
+all_keys(source)
+suzanne, dense = overlap()
+errors(suzanne, dense)
+print("test_transfer: all passed")
