@@ -189,6 +189,7 @@ double Assembler::evaluate(const Points& X, Eigen::VectorXd* gradient, HessianKi
   const auto& tets = mesh.tets();
   const auto& terms = objective_.terms();
   const Metric metric = objective_.metric();
+  const double kappa = objective_.volumeStiffness();
   const int nv = mesh.numVertices();
   gradient->setZero(3 * nv);
   if (hdx) hdx->setZero(3 * nv);
@@ -215,19 +216,19 @@ double Assembler::evaluate(const Points& X, Eigen::VectorXd* gradient, HessianKi
         bool finite;
         if (kind == HessianKind::Exact) {
           Mat9 HJ;
-          finite = energyGradient(metric, J, psi, P) && energyHessian(metric, J, HJ);
+          finite = energyGradient(metric, J, psi, P, kappa) && energyHessian(metric, J, HJ, kappa);
           if (finite) elementDerivatives(term.B, term.weight, P, &HJ, g, &He);
         } else if (need_he) {
           // The projected Hessian goes from the SVD frame straight to the vertices.
           SpectralHessian S;
-          finite = projectedSpectral(metric, J, psi, P, S);
+          finite = projectedSpectral(metric, J, psi, P, S, kappa);
           if (finite) {
             const Eigen::Matrix<double, 4, 3> W = vertexMap(term.B);
             g.noalias() = term.weight * P * W.transpose();
             He.noalias() = sandwich<4>(S, W * S.V, term.weight);
           }
         } else {
-          finite = energyGradient(metric, J, psi, P);
+          finite = energyGradient(metric, J, psi, P, kappa);
           if (finite) elementDerivatives(term.B, term.weight, P, nullptr, g, nullptr);
         }
         if (!finite) {

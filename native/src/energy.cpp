@@ -32,7 +32,9 @@ const char* metricName(Metric m) {
   return "?";
 }
 
-bool hasBarrier(Metric m) { return m == Metric::LSD || m == Metric::IMR; }
+bool hasBarrier(Metric m, double kappa) {
+  return m == Metric::LSD || m == Metric::IMR || kappa > 0.0;
+}
 
 namespace {
 
@@ -43,11 +45,37 @@ struct Invariants {
   double f, f2, f3, f22, f23, f33;
 };
 
-// LSD = I2/(6 I3) + I2/(6 I3^(1/3))  (the paper's L_s with the factor 1/2, minimum 1);
-// IMR = I2 / (3 I3^(2/3)). Callers guarantee I3 > kDetEpsilon.
-Invariants invariants(Metric m, double I2, double I3) {
+Invariants& operator+=(Invariants& a, const Invariants& b) {
+  a.f += b.f;
+  a.f2 += b.f2;
+  a.f3 += b.f3;
+  a.f22 += b.f22;
+  a.f23 += b.f23;
+  a.f33 += b.f33;
+  return a;
+}
+
+// The volume term kappa (log I3)^2 as an f(I3): f3 = 2 kappa log(I3) / I3,
+// f33 = 2 kappa (1 - log I3) / I3^2 (negative beyond I3 = e: the projection clamps it).
+Invariants volumeTerm(double kappa, double I3) {
+  const double l = std::log(I3);
   Invariants r{};
-  if (m == Metric::LSD) {
+  r.f = kappa * l * l;
+  r.f3 = 2.0 * kappa * l / I3;
+  r.f33 = 2.0 * kappa * (1.0 - l) / (I3 * I3);
+  return r;
+}
+
+// LSD = I2/(6 I3) + I2/(6 I3^(1/3))  (the paper's L_s with the factor 1/2, minimum 1);
+// IMR = I2 / (3 I3^(2/3)); STRETCH = I2 / 3 (used here only with a volume term); nothing for
+// ARAP, which is not an f(I2, I3) (its callers add it). Plus the volume term of stiffness kappa.
+// Callers guarantee I3 > kDetEpsilon when kappa > 0 or the metric has a barrier.
+Invariants invariants(Metric m, double I2, double I3, double kappa) {
+  Invariants r{};
+  if (m == Metric::STRETCH) {
+    r.f = I2 / 3.0;
+    r.f2 = 1.0 / 3.0;
+  } else if (m == Metric::LSD) {
     const double a = 1.0 / I3, c = std::cbrt(a);
     const double da = -a * a - c * a / 3.0;                      // d(a + c)/dI3
     const double dda = 2.0 * a * a * a + 4.0 / 9.0 * c * a * a;  // d2(a + c)/dI3^2
@@ -56,7 +84,7 @@ Invariants invariants(Metric m, double I2, double I3) {
     r.f3 = I2 * da / 6.0;
     r.f23 = da / 6.0;
     r.f33 = I2 * dda / 6.0;
-  } else {  // IMR
+  } else if (m == Metric::IMR) {
     const double p = std::pow(I3, -2.0 / 3.0);
     r.f = I2 * p / 3.0;
     r.f2 = p / 3.0;
@@ -64,6 +92,7 @@ Invariants invariants(Metric m, double I2, double I3) {
     r.f23 = -2.0 / 9.0 * p / I3;
     r.f33 = 10.0 / 27.0 * I2 * p / (I3 * I3);
   }
+  if (kappa > 0.0) r += volumeTerm(kappa, I3);
   return r;
 }
 
@@ -179,80 +208,95 @@ Eigensystem arapEigensystem(const Vec3& s) {
 
 double arapValue(const Vec3& s) { return (s.array() - 1.0).square().sum(); }
 
+Eigensystem& operator+=(Eigensystem& a, const Eigensystem& b) {
+  a.scaling += b.scaling;
+  a.twist += b.twist;
+  a.flip += b.flip;
+  return a;
+}
+
+// Gradient and exact Hessian of an f(I2, I3) in vec(J).
+Mat3 invariantGradient(const Invariants& f, const Mat3& J) {
+  return 2.0 * f.f2 * J + f.f3 * cofactor(J);
+}
+
+Mat9 invariantHessian(const Invariants& f, const Mat3& J) {
+  const Vec9 g2 = 2.0 * vec(J), g3 = vec(cofactor(J));
+  Mat9 H = f.f22 * g2 * g2.transpose() + f.f23 * (g2 * g3.transpose() + g3 * g2.transpose()) +
+           f.f33 * g3 * g3.transpose() + f.f3 * detHessian(J);
+  H.diagonal().array() += 2.0 * f.f2;
+  return H;
+}
+
 }  // namespace
 
-double energyValue(Metric m, const Mat3& J) {
-  switch (m) {
-    case Metric::STRETCH:
-      return J.squaredNorm() / 3.0;
-    case Metric::ARAP: {
-      Mat3 U, V;
-      Vec3 s;
-      rotationVariantSvd(J, U, s, V);
-      return arapValue(s);
-    }
-    default: {
-      const double I3 = J.determinant();
-      if (!(I3 > kDetEpsilon)) return kInf;
-      return invariants(m, J.squaredNorm(), I3).f;
-    }
+double energyValue(Metric m, const Mat3& J, double kappa) {
+  if (m == Metric::STRETCH && kappa == 0.0) return J.squaredNorm() / 3.0;
+  const double I3 = J.determinant();
+  if (hasBarrier(m, kappa) && !(I3 > kDetEpsilon)) return kInf;
+  double psi = 0.0;
+  if (m == Metric::ARAP) {
+    Mat3 U, V;
+    Vec3 s;
+    rotationVariantSvd(J, U, s, V);
+    psi = arapValue(s);
+    if (kappa == 0.0) return psi;
   }
+  return psi + invariants(m, J.squaredNorm(), I3, kappa).f;
 }
 
-bool energyGradient(Metric m, const Mat3& J, double& psi, Mat3& P) {
-  switch (m) {
-    case Metric::STRETCH:
-      psi = J.squaredNorm() / 3.0;
-      P = 2.0 / 3.0 * J;
-      return true;
-    case Metric::ARAP: {
-      Mat3 U, V;
-      Vec3 s;
-      rotationVariantSvd(J, U, s, V);
-      psi = arapValue(s);
-      P = 2.0 * (J - U * V.transpose());
-      return true;
-    }
-    default: {
-      const double I3 = J.determinant();
-      if (!(I3 > kDetEpsilon)) return false;
-      const Invariants f = invariants(m, J.squaredNorm(), I3);
-      psi = f.f;
-      P = 2.0 * f.f2 * J + f.f3 * cofactor(J);
-      return true;
-    }
+bool energyGradient(Metric m, const Mat3& J, double& psi, Mat3& P, double kappa) {
+  if (m == Metric::STRETCH && kappa == 0.0) {
+    psi = J.squaredNorm() / 3.0;
+    P = 2.0 / 3.0 * J;
+    return true;
   }
+  const double I3 = J.determinant();
+  if (hasBarrier(m, kappa) && !(I3 > kDetEpsilon)) return false;
+  psi = 0.0;
+  P.setZero();
+  if (m == Metric::ARAP) {
+    Mat3 U, V;
+    Vec3 s;
+    rotationVariantSvd(J, U, s, V);
+    psi = arapValue(s);
+    P = 2.0 * (J - U * V.transpose());
+    if (kappa == 0.0) return true;
+  }
+  const Invariants f = invariants(m, J.squaredNorm(), I3, kappa);
+  psi += f.f;
+  P += invariantGradient(f, J);
+  return true;
 }
 
-bool energyHessian(Metric m, const Mat3& J, Mat9& H) {
-  switch (m) {
-    case Metric::STRETCH:
-      H = 2.0 / 3.0 * Mat9::Identity();
-      return true;
-    case Metric::ARAP: {
-      Mat3 U, V;
-      Vec3 s;
-      rotationVariantSvd(J, U, s, V);
-      SpectralHessian S{U, V, {}, {}, {}};
-      frameBlocks(arapEigensystem(s), false, S);
-      H = sandwich(S, V);
-      return true;
-    }
-    default: {
-      const double I3 = J.determinant();
-      if (!(I3 > kDetEpsilon)) return false;
-      const Invariants f = invariants(m, J.squaredNorm(), I3);
-      const Vec9 g2 = 2.0 * vec(J), g3 = vec(cofactor(J));
-      H = f.f22 * g2 * g2.transpose() + f.f23 * (g2 * g3.transpose() + g3 * g2.transpose()) +
-          f.f33 * g3 * g3.transpose() + f.f3 * detHessian(J);
-      H.diagonal().array() += 2.0 * f.f2;
-      return true;
-    }
+bool energyHessian(Metric m, const Mat3& J, Mat9& H, double kappa) {
+  if (m == Metric::STRETCH && kappa == 0.0) {
+    H = 2.0 / 3.0 * Mat9::Identity();
+    return true;
   }
+  const double I3 = J.determinant();
+  if (hasBarrier(m, kappa) && !(I3 > kDetEpsilon)) return false;
+  H.setZero();
+  if (m == Metric::ARAP) {
+    Mat3 U, V;
+    Vec3 s;
+    rotationVariantSvd(J, U, s, V);
+    SpectralHessian S{U, V, {}, {}, {}};
+    frameBlocks(arapEigensystem(s), false, S);
+    H = sandwich(S, V);
+    if (kappa == 0.0) return true;
+  }
+  H += invariantHessian(invariants(m, J.squaredNorm(), I3, kappa), J);
+  return true;
 }
 
-bool projectedSpectral(Metric m, const Mat3& J, double& psi, Mat3& P, SpectralHessian& S) {
-  if (m == Metric::STRETCH) {
+// The f(I2, I3) part (LSD, IMR, STRETCH and the volume term) and ARAP's singular-value part share
+// the eigenvectors, so their eigensystems add: the volume term moves f3 and f33, i.e. the twist
+// and flip eigenvalues by +-f3 s_k and the scaling block by f3 s_k off the diagonal and
+// f33 (dI3/ds)(dI3/ds)^T; the clamp acts on the sum.
+bool projectedSpectral(Metric m, const Mat3& J, double& psi, Mat3& P, SpectralHessian& S,
+                       double kappa) {
+  if (m == Metric::STRETCH && kappa == 0.0) {
     energyGradient(m, J, psi, P);
     S.U.setIdentity();
     S.V.setIdentity();
@@ -261,29 +305,26 @@ bool projectedSpectral(Metric m, const Mat3& J, double& psi, Mat3& P, SpectralHe
     S.cross.setZero();
     return true;
   }
+  const double I3 = J.determinant();
+  if (hasBarrier(m, kappa) && !(I3 > kDetEpsilon)) return false;
   Vec3 s;
-  Eigensystem es;
+  rotationVariantSvd(J, S.U, s, S.V);
+  const Invariants f = invariants(m, J.squaredNorm(), I3, kappa);
+  psi = f.f;
+  P = invariantGradient(f, J);
+  Eigensystem es = invariantEigensystem(f, s);
   if (m == Metric::ARAP) {
-    rotationVariantSvd(J, S.U, s, S.V);
-    psi = arapValue(s);
-    P = 2.0 * (J - S.U * S.V.transpose());
-    es = arapEigensystem(s);
-  } else {
-    const double I3 = J.determinant();
-    if (!(I3 > kDetEpsilon)) return false;
-    const Invariants f = invariants(m, J.squaredNorm(), I3);
-    psi = f.f;
-    P = 2.0 * f.f2 * J + f.f3 * cofactor(J);
-    rotationVariantSvd(J, S.U, s, S.V);
-    es = invariantEigensystem(f, s);
+    psi += arapValue(s);
+    P += 2.0 * (J - S.U * S.V.transpose());
+    es += arapEigensystem(s);
   }
   frameBlocks(es, true, S);
   return true;
 }
 
-bool energyProjected(Metric m, const Mat3& J, double& psi, Mat3& P, Mat9& H) {
+bool energyProjected(Metric m, const Mat3& J, double& psi, Mat3& P, Mat9& H, double kappa) {
   SpectralHessian S;
-  if (!projectedSpectral(m, J, psi, P, S)) return false;
+  if (!projectedSpectral(m, J, psi, P, S, kappa)) return false;
   H = sandwich(S, S.V);
   return true;
 }

@@ -3,14 +3,19 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 #include "parallel.h"
 
 namespace tetdeform {
 
-ResultMetrics computeMetrics(const TetMesh& mesh, const Points& X, Metric m) {
+ResultMetrics computeMetrics(const TetMesh& mesh, const Points& X, Metric m, double kappa,
+                             const std::vector<Mat3>& scale) {
   ResultMetrics r;
   const int nt = mesh.numTets();
+  const bool scaled = !scale.empty();
+  if (scaled && static_cast<int>(scale.size()) != nt)
+    throw std::invalid_argument("computeMetrics: need one scale matrix per tet");
   r.tet_energy.resize(nt);
   double volume = 0.0, stretch_num = 0.0, stretch_den = 0.0, energy = 0.0;
   double min_det = std::numeric_limits<double>::infinity(), max_det = -min_det, max_energy = 0.0;
@@ -20,7 +25,7 @@ ResultMetrics computeMetrics(const TetMesh& mesh, const Points& X, Metric m) {
   for (int t = 0; t < nt; ++t) {
     const Mat3 J = edgeMatrix(X, mesh.tets(), t) * mesh.restInverse(t);
     const double det = J.determinant(), vol = mesh.restVolume(t);
-    const double psi = energyValue(m, J);
+    const double psi = energyValue(m, scaled ? Mat3(J * scale[t].inverse()) : J, kappa);
     r.tet_energy[t] = psi;
     volume += det * vol;
     // Table 2 of the paper: L2(J) = sqrt(||J||^2 / 3), weighted by deformed volume det(J) |e|.

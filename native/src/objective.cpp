@@ -30,10 +30,22 @@ std::vector<Term> scaledDeformationTerms(const TetMesh& mesh, const std::vector<
   return terms;
 }
 
-Objective::Objective(const TetMesh& mesh, Metric m) : Objective(mesh, deformationTerms(mesh), m) {}
+Objective::Objective(const TetMesh& mesh, Metric m, double volume_stiffness)
+    : Objective(mesh, deformationTerms(mesh), m, volume_stiffness) {}
 
-Objective::Objective(const TetMesh& mesh, std::vector<Term> terms, Metric m)
-    : mesh_(std::make_shared<const TetMesh>(mesh)), terms_(std::move(terms)), metric_(m) {
+Objective::Objective(const TetMesh& mesh, std::vector<Term> terms, Metric m,
+                     double volume_stiffness)
+    : mesh_(std::make_shared<const TetMesh>(mesh)),
+      terms_(std::move(terms)),
+      metric_(m),
+      kappa_(volume_stiffness) {
+  if (!(std::isfinite(kappa_) && kappa_ >= 0.0))
+    throw std::invalid_argument("Objective: the volume stiffness must be finite and >= 0, got " +
+                                std::to_string(kappa_));
+  if (kappa_ > 0.0 && !hasBarrier(m))
+    throw std::invalid_argument(std::string("Objective: a volume stiffness needs a barrier metric "
+                                            "(lsd or imr), not ") +
+                                metricName(m));
   for (size_t k = 0; k < terms_.size(); ++k) {
     const Term& t = terms_[k];
     if (t.tet < 0 || t.tet >= mesh.numTets())
@@ -55,7 +67,7 @@ double Objective::energy(const Points& X) const {
   const int n = static_cast<int>(terms_.size());
 #pragma omp parallel for reduction(+ : E) schedule(static) if (n >= kParallelMinimum)
   for (int k = 0; k < n; ++k)
-    E += terms_[k].weight * energyValue(metric_, deformationGradient(X, k));
+    E += terms_[k].weight * energyValue(metric_, deformationGradient(X, k), kappa_);
   return E;
 }
 
@@ -63,7 +75,7 @@ std::vector<double> Objective::termEnergies(const Points& X) const {
   std::vector<double> e(terms_.size());
   const int n = static_cast<int>(terms_.size());
 #pragma omp parallel for schedule(static) if (n >= kParallelMinimum)
-  for (int k = 0; k < n; ++k) e[k] = energyValue(metric_, deformationGradient(X, k));
+  for (int k = 0; k < n; ++k) e[k] = energyValue(metric_, deformationGradient(X, k), kappa_);
   return e;
 }
 

@@ -17,8 +17,10 @@ struct SpectralHessian {
 // Vec indices (p, q) of pair k = (i, j), the pair that leaves out k.
 constexpr int kPairIndex[3][2] = {{7, 5}, {6, 2}, {3, 1}};
 
-// Psi, dPsi/dJ and the PSD-projected Hessian in the SVD frame. False where Psi is +inf.
-bool projectedSpectral(Metric m, const Mat3& J, double& psi, Mat3& P, SpectralHessian& S);
+// Psi, dPsi/dJ and the PSD-projected Hessian in the SVD frame, with the volume term of stiffness
+// kappa (energy.h). False where Psi is +inf.
+bool projectedSpectral(Metric m, const Mat3& J, double& psi, Mat3& P, SpectralHessian& S,
+                       double kappa = 0.0);
 
 // w (L (x) U) D (L (x) U)^T for an R by 3 matrix L: with L = V it is the 9x9 Hessian in vec(J);
 // with L = W V, W the 4x3 map of J = X_e W, it is the 12x12 Hessian in the tet's vertices.

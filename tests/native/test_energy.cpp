@@ -14,6 +14,9 @@ using namespace tetdeform;
 namespace {
 
 const Metric kAll[] = {Metric::LSD, Metric::IMR, Metric::ARAP, Metric::STRETCH};
+// Volume stiffnesses the derivative checks run with: the plain metric and one with the
+// kappa (log det J)^2 term (stiff enough to dominate LSD's bulk stiffness 1/18).
+const double kKappas[] = {0.0, 3.0};
 
 Mat3 perturbed(const Mat3& J, int i, double h) {
   Mat3 K = J;
@@ -25,67 +28,74 @@ Mat3 perturbed(const Mat3& J, int i, double h) {
 
 TEST(Energy, GradientMatchesFiniteDifferences) {
   std::mt19937 rng(1);
-  for (Metric m : kAll)
-    for (int trial = 0; trial < 20; ++trial) {
-      const Mat3 J = test::randomJ(rng);
-      double psi;
-      Mat3 P;
-      ASSERT_TRUE(energyGradient(m, J, psi, P));
-      EXPECT_NEAR(psi, energyValue(m, J), 1e-12);
-      const double h = 1e-6;
-      for (int i = 0; i < 9; ++i) {
-        const double fd =
-            (energyValue(m, perturbed(J, i, h)) - energyValue(m, perturbed(J, i, -h))) / (2 * h);
-        EXPECT_NEAR(P.data()[i], fd, 1e-6 * std::max(1.0, std::abs(fd))) << metricName(m);
+  for (double k : kKappas)
+    for (Metric m : kAll)
+      for (int trial = 0; trial < 20; ++trial) {
+        const Mat3 J = test::randomJ(rng);
+        double psi;
+        Mat3 P;
+        ASSERT_TRUE(energyGradient(m, J, psi, P, k));
+        EXPECT_NEAR(psi, energyValue(m, J, k), 1e-12);
+        const double h = 1e-6;
+        for (int i = 0; i < 9; ++i) {
+          const double fd =
+              (energyValue(m, perturbed(J, i, h), k) - energyValue(m, perturbed(J, i, -h), k)) /
+              (2 * h);
+          EXPECT_NEAR(P.data()[i], fd, 1e-6 * std::max(1.0, std::abs(fd)))
+              << metricName(m) << " kappa " << k;
+        }
       }
-    }
 }
 
 TEST(Energy, HessianMatchesFiniteDifferences) {
   std::mt19937 rng(2);
-  for (Metric m : kAll)
-    for (int trial = 0; trial < 20; ++trial) {
-      const Mat3 J = test::randomJ(rng);
-      Mat9 H;
-      ASSERT_TRUE(energyHessian(m, J, H));
-      const double h = 1e-6;
-      for (int i = 0; i < 9; ++i) {
-        double psi;
-        Mat3 Pp, Pm;
-        energyGradient(m, perturbed(J, i, h), psi, Pp);
-        energyGradient(m, perturbed(J, i, -h), psi, Pm);
-        const Mat3 col = (Pp - Pm) / (2 * h);
-        for (int j = 0; j < 9; ++j)
-          EXPECT_NEAR(H(j, i), col.data()[j], 1e-5 * std::max(1.0, std::abs(H(j, i))))
-              << metricName(m) << " entry " << j << "," << i;
+  for (double k : kKappas)
+    for (Metric m : kAll)
+      for (int trial = 0; trial < 20; ++trial) {
+        const Mat3 J = test::randomJ(rng);
+        Mat9 H;
+        ASSERT_TRUE(energyHessian(m, J, H, k));
+        const double h = 1e-6;
+        for (int i = 0; i < 9; ++i) {
+          double psi;
+          Mat3 Pp, Pm;
+          energyGradient(m, perturbed(J, i, h), psi, Pp, k);
+          energyGradient(m, perturbed(J, i, -h), psi, Pm, k);
+          const Mat3 col = (Pp - Pm) / (2 * h);
+          for (int j = 0; j < 9; ++j)
+            EXPECT_NEAR(H(j, i), col.data()[j], 1e-5 * std::max(1.0, std::abs(H(j, i))))
+                << metricName(m) << " kappa " << k << " entry " << j << "," << i;
+        }
       }
-    }
 }
 
 TEST(Energy, AnalyticProjectionEqualsNumericClamp) {
   std::mt19937 rng(3);
-  for (Metric m : kAll)
-    for (int trial = 0; trial < 50; ++trial) {
-      // Include stretched tets, where the LSD Hessian is indefinite, and repeated singular values.
-      Mat3 J = test::randomJ(rng, 0.2, 4.0);
-      if (trial % 10 == 0) J = test::randomRotation(rng) * 1.7;
-      if (trial % 10 == 1)  // two equal singular values
-        J = test::randomRotation(rng) * Vec3(1.3, 1.3, 0.7).asDiagonal() *
-            test::randomRotation(rng);
-      if (trial % 10 == 2)  // nearly equal ones
-        J = test::randomRotation(rng) * Vec3(2.5, 1.0, 1.0 + 1e-9).asDiagonal() *
-            test::randomRotation(rng);
-      double psi;
-      Mat3 P;
-      Mat9 Hp, H;
-      ASSERT_TRUE(energyProjected(m, J, psi, P, Hp));
-      ASSERT_TRUE(energyHessian(m, J, H));
-      const Mat9 ref = clampEigenvalues(H);
-      EXPECT_LE((Hp - ref).norm(), 1e-8 * std::max(1.0, ref.norm()))
-          << metricName(m) << " trial " << trial;
-      EXPECT_GE(Eigen::SelfAdjointEigenSolver<Mat9>(Hp).eigenvalues().minCoeff(),
-                -1e-9 * Hp.norm());
-    }
+  // With the volume term, det J > e (up to 64 here) makes its f33 negative: the scaling block
+  // then needs the clamp as well.
+  for (double k : kKappas)
+    for (Metric m : kAll)
+      for (int trial = 0; trial < 50; ++trial) {
+        // Stretched tets, where the LSD Hessian is indefinite, and repeated singular values.
+        Mat3 J = test::randomJ(rng, 0.2, 4.0);
+        if (trial % 10 == 0) J = test::randomRotation(rng) * 1.7;
+        if (trial % 10 == 1)  // two equal singular values
+          J = test::randomRotation(rng) * Vec3(1.3, 1.3, 0.7).asDiagonal() *
+              test::randomRotation(rng);
+        if (trial % 10 == 2)  // nearly equal ones
+          J = test::randomRotation(rng) * Vec3(2.5, 1.0, 1.0 + 1e-9).asDiagonal() *
+              test::randomRotation(rng);
+        double psi;
+        Mat3 P;
+        Mat9 Hp, H;
+        ASSERT_TRUE(energyProjected(m, J, psi, P, Hp, k));
+        ASSERT_TRUE(energyHessian(m, J, H, k));
+        const Mat9 ref = clampEigenvalues(H);
+        EXPECT_LE((Hp - ref).norm(), 1e-8 * std::max(1.0, ref.norm()))
+            << metricName(m) << " kappa " << k << " trial " << trial;
+        EXPECT_GE(Eigen::SelfAdjointEigenSolver<Mat9>(Hp).eigenvalues().minCoeff(),
+                  -1e-9 * Hp.norm());
+      }
 }
 
 TEST(Energy, LsdHessianIsIndefiniteSomewhere) {
@@ -156,6 +166,44 @@ TEST(Energy, BarriersAreInfiniteOnInvertedTets) {
     EXPECT_FALSE(energyProjected(m, inverted, psi, P, H));
   }
   EXPECT_TRUE(std::isfinite(energyValue(Metric::ARAP, inverted)));
+}
+
+TEST(Energy, VolumeTermAddsKappaLogDetSquared) {
+  std::mt19937 rng(9);
+  for (Metric m : kAll)
+    for (int trial = 0; trial < 20; ++trial) {
+      const Mat3 J = test::randomJ(rng);
+      const double l = std::log(J.determinant());
+      EXPECT_NEAR(energyValue(m, J, 2.5), energyValue(m, J) + 2.5 * l * l, 1e-12) << metricName(m);
+    }
+  // Zero at any rotation; equal for a doubling and a halving of the volume.
+  EXPECT_NEAR(energyValue(Metric::LSD, test::randomRotation(rng), 4.0), 1.0, 1e-12);
+  const Mat3 R = test::randomRotation(rng);
+  EXPECT_NEAR(energyValue(Metric::STRETCH, std::cbrt(2.0) * R, 1.0) - std::cbrt(4.0),
+              energyValue(Metric::STRETCH, std::cbrt(0.5) * R, 1.0) - std::cbrt(0.25), 1e-12);
+  // A barrier for every metric once kappa > 0.
+  const Mat3 inverted = Vec3(1.0, 1.0, -0.5).asDiagonal();
+  for (Metric m : kAll) {
+    EXPECT_TRUE(hasBarrier(m, 1.0));
+    EXPECT_TRUE(std::isinf(energyValue(m, inverted, 1.0))) << metricName(m);
+    double psi;
+    Mat3 P;
+    Mat9 H;
+    EXPECT_FALSE(energyGradient(m, inverted, psi, P, 1.0));
+    EXPECT_FALSE(energyProjected(m, inverted, psi, P, H, 1.0));
+    EXPECT_FALSE(energyHessian(m, inverted, H, 1.0));
+  }
+}
+
+TEST(Energy, VolumeTermRaisesTheBulkStiffness) {
+  // Around J = I + e, LSD = 1 + 2/3 |dev e|^2 + 1/18 (tr e)^2 and the volume term adds
+  // kappa (tr e)^2: a pure dilation's second derivative grows from 1/9 * 9 to (1/9 + 2 kappa) * 9.
+  const double kappa = 2.0, h = 1e-4;
+  auto dilation = [&](double t) {
+    return energyValue(Metric::LSD, (1.0 + t) * Mat3::Identity(), kappa);
+  };
+  const double second = (dilation(h) - 2.0 * dilation(0.0) + dilation(-h)) / (h * h);
+  EXPECT_NEAR(second, 9.0 * (1.0 / 9.0 + 2.0 * kappa), 1e-4);
 }
 
 TEST(Energy, ElementDerivativesMatchFiniteDifferences) {

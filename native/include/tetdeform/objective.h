@@ -27,16 +27,21 @@ std::vector<Term> deformationTerms(const TetMesh& mesh);
 std::vector<Term> scaledDeformationTerms(const TetMesh& mesh, const std::vector<Mat3>& U);
 
 // Sum of weighted per-term energies over a fixed tet connectivity.
+//
+// volume_stiffness kappa >= 0 adds kappa * (log det J)^2 to every term's Psi (energy.h); 0 is the
+// plain metric. It is accepted with the barrier metrics (LSD, IMR) only: the term makes ARAP and
+// STRETCH barriers too, but the solver takes the flip bound only for hasBarrier(metric()).
 class Objective {
  public:
   // Plain deformation of mesh under metric m.
-  Objective(const TetMesh& mesh, Metric m);
+  Objective(const TetMesh& mesh, Metric m, double volume_stiffness = 0.0);
   // General form: terms over the tets of mesh (term.tet indexes mesh.tets()).
-  Objective(const TetMesh& mesh, std::vector<Term> terms, Metric m);
+  Objective(const TetMesh& mesh, std::vector<Term> terms, Metric m, double volume_stiffness = 0.0);
 
   const TetMesh& mesh() const { return *mesh_; }
   const std::vector<Term>& terms() const { return terms_; }
   Metric metric() const { return metric_; }
+  double volumeStiffness() const { return kappa_; }
 
   // J of term k at positions X.
   Mat3 deformationGradient(const Points& X, int k) const;
@@ -49,6 +54,7 @@ class Objective {
   std::shared_ptr<const TetMesh> mesh_;
   std::vector<Term> terms_;
   Metric metric_;
+  double kappa_ = 0.0;
 };
 
 }  // namespace tetdeform
