@@ -4,6 +4,10 @@
     mesh = td.tetrahedralize(V, F)                       # or td.cage(V, F) for open meshes
     result = td.deform(mesh, anchors=bottom, handles=top, targets=top_positions)
     result.positions, result.stats["volume_ratio"]
+    # volume kept under axial load too, and a region grown 1.5x (the paper's Fig. 5):
+    U = td.region_scale(mesh, weights, 1.5)              # weights (#V,) in [0, 1]
+    result = td.deform(mesh, bottom, top, top_positions, tet_scale=U,
+                       volume_stiffness=td.DEFAULT_VOLUME_STIFFNESS)
 
 Every function checks its input here, in Python, and raises ValueError naming the problem before
 anything reaches the native solver (shapes, dtypes, index ranges, finite values, anchors that
@@ -23,10 +27,13 @@ except ImportError as error:  # the module is built per Python version: say whic
         "bash scripts/setup.sh") from error
 
 __all__ = ["TetMesh", "Embedding", "Deformation", "DeformResult", "CancelToken", "METRICS",
-           "tetrahedralize", "cage", "embed", "deform", "metrics", "check_surface", "bar",
-           "boundary_faces", "vertex_distortion"]
+           "DEFAULT_VOLUME_STIFFNESS", "tetrahedralize", "cage", "embed", "deform", "metrics",
+           "check_surface", "bar", "boundary_faces", "vertex_distortion", "region_scale"]
 
 METRICS = tuple(_native.metric_names())  # "lsd", "imr", "arap", "stretch"
+# The volume_stiffness to offer when volume matters: the bar's +-37.5% stretch keeps its volume
+# within about 2% with it, bends and twists within 0.1% (README, "Volume"). 0 is the paper's LSD.
+DEFAULT_VOLUME_STIFFNESS = float(_native.DEFAULT_VOLUME_STIFFNESS)
 CancelToken = _native.CancelToken
 # Solver statuses whose positions are a usable deformation.
 _USABLE = ("converged", "iteration_limit", "time_limit")
@@ -112,6 +119,42 @@ def _metric(name):
     if name not in METRICS:
         raise ValueError(f"unknown metric {name!r}: choose one of {', '.join(METRICS)}")
     return name
+
+
+def _volume_stiffness(value, metric):
+    """value as a float >= 0; a positive one only with a barrier metric."""
+    try:
+        kappa = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"volume_stiffness must be a number, got {value!r}") from None
+    if not (np.isfinite(kappa) and kappa >= 0.0):
+        raise ValueError(f"volume_stiffness must be a finite number >= 0, got {value!r}")
+    if kappa > 0.0 and not _native.has_barrier(metric):
+        raise ValueError(f"volume_stiffness needs a barrier metric (lsd or imr), not {metric!r}")
+    return kappa
+
+
+def _tet_scale(U, mesh):
+    """U as a C-contiguous float64 (#T, 3, 3) array of finite, orientation-preserving maps; None
+    stays None (no targets)."""
+    if U is None:
+        return None
+    try:
+        U = np.ascontiguousarray(U, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"tet_scale must be a (#T, 3, 3) array of numbers: {error}") from None
+    if U.shape != (mesh.num_tets, 3, 3):
+        raise ValueError(f"tet_scale must have shape ({mesh.num_tets}, 3, 3), got {U.shape}")
+    finite = np.isfinite(U).all(axis=(1, 2))
+    if not finite.all():
+        raise ValueError(f"tet_scale of tet {int(np.argmin(finite))} is not finite")
+    det = np.linalg.det(U)
+    bad = ~(det > 1e-12)
+    if bad.any():
+        t = int(np.argmax(bad))
+        raise ValueError(f"tet_scale of tet {t} has det {det[t]:.3g}: a target map must keep "
+                         "orientation (det > 0)")
+    return U
 
 
 def _surface(V, F):
@@ -318,25 +361,35 @@ class Deformation:
     anchors: indices of points that stay put. handles: one index array, or a list of them.
     targets: per handle group an (k, 3) array of final positions or a 4x4 affine transform of
     the rest positions (the path then interpolates the transform, so large rotations work).
+    handles may be None when tet_scale drives the deformation.
     With an embedding, the indices are those of the embedded points and the cage is deformed
     (free-form deformation). handle_names label the groups in error messages.
 
     A warm start (start: positions of an earlier solve, e.g. the previous frame's) carries the
     handles on from where they are there: from_transforms gives, per transform group, the
     transform the group already has in start (None: the identity, i.e. the rest pose). Anchors
-    stay where start has them."""
+    stay where start has them.
+
+    volume_stiffness (kappa >= 0, lsd or imr) adds kappa * (log det J)^2 per tet, so that volume
+    is kept under axial load too (0: the paper's metric; DEFAULT_VOLUME_STIFFNESS is the value
+    to offer). tet_scale: a (#T, 3, 3) array of per-tet target maps U (finite, det > 0, e.g.
+    from region_scale): each tet then minimises L(J U^-1), i.e. prefers to grow by U (the
+    paper's Sec. 5.1, Fig. 5). With an embedding they are the cage's tets."""
 
     def __init__(self, mesh, anchors, handles, targets, metric="lsd", embedding=None, start=None,
-                 handle_names=None, from_transforms=None, **options):
+                 handle_names=None, from_transforms=None, volume_stiffness=0.0, tet_scale=None,
+                 **options):
         if not isinstance(mesh, TetMesh):
             raise ValueError(f"mesh must be a TetMesh, got {type(mesh).__name__}")
         if embedding is not None and embedding.num_cage_vertices != mesh.num_vertices:
             raise ValueError("the embedding was made for another cage")
         self.mesh, self.embedding, self.metric = mesh, embedding, _metric(metric)
+        self.volume_stiffness = _volume_stiffness(volume_stiffness, self.metric)
+        self.tet_scale = _tet_scale(tet_scale, mesh)
         self.start = mesh.vertices if start is None else _points(start, "start", mesh.num_vertices)
         self.options = _solver_options(options)
         count = embedding.num_points if embedding is not None else mesh.num_vertices
-        groups, targets = _handle_groups(handles, targets)
+        groups, targets = _handle_groups(handles, targets, self.tet_scale is not None)
         names = (list(handle_names) if handle_names is not None
                  else [f"handle {i}" for i in range(len(groups))])
         if len(names) != len(groups):
@@ -392,14 +445,15 @@ class Deformation:
         """Runs the solver (the GIL is released meanwhile). progress(iteration, energy) may
         return False to stop; cancel is a CancelToken another thread may set."""
         r = _native.solve(self.mesh._native, self.constraints, self.start, self.metric,
-                          self.options, progress, cancel)
+                          self.options, progress, cancel, self.volume_stiffness, self.tet_scale)
         if r["status"] == "invalid_input":
             raise ValueError(r["message"])
         # The solver counts the iterations it took to carry the handles all the way (0: never).
         reached = r["reach_iterations"] > 0
         # A shape short of the targets is never handed out as if it were the deformation.
         positions = r["positions"] if reached and r["status"] in _USABLE else self.start
-        quality = metrics(self.mesh, positions, self.metric)
+        quality = metrics(self.mesh, positions, self.metric,
+                          volume_stiffness=self.volume_stiffness, tet_scale=self.tet_scale)
         stats = {key: r[key] for key in ("status", "message", "iterations", "seconds", "energy",
                                          "handle_error", "reach_iterations", "cg_iterations",
                                          "linear_solver")}
@@ -412,10 +466,14 @@ class Deformation:
         return result
 
 
-def _handle_groups(handles, targets):
-    """(list of index arrays, list of targets): one group unless handles is a list of arrays."""
+def _handle_groups(handles, targets, driven=False):
+    """(list of index arrays, list of targets): one group unless handles is a list of arrays.
+    None is no group when the deformation is driven by tet_scale targets (driven)."""
+    if handles is None and driven:
+        return [], []
     if handles is None:
-        raise ValueError("no handles: give the indices of the points to move")
+        raise ValueError("no handles: give the indices of the points to move (only a "
+                         "deformation with tet_scale targets may have none)")
     several = (isinstance(handles, (list, tuple)) and len(handles) > 0
                and all(np.ndim(h) == 1 for h in handles))
     if not several:
@@ -454,24 +512,62 @@ def _solver_options(options):
 
 
 def deform(mesh, anchors, handles, targets, metric="lsd", *, embedding=None, start=None,
-           progress=None, cancel=None, **options):
+           progress=None, cancel=None, volume_stiffness=0.0, tet_scale=None, **options):
     """Deforms mesh so that the anchors stay and the handles reach their targets, minimising
     the distortion `metric` ("lsd" the paper's least scaling distortion, "imr", "arap",
-    "stretch") without inverting any tet. See Deformation for the arguments; options are
-    SolverOptions fields (mode="newton"|"paper", max_iterations, gradient_tolerance, ...).
-    Returns a DeformResult; check result.ok or result.stats["status"]."""
+    "stretch") without inverting any tet. See Deformation for the arguments (volume_stiffness:
+    the volume term; tet_scale: per-tet scale/shear targets); options are SolverOptions fields
+    (mode="newton"|"paper", max_iterations, gradient_tolerance, ...). Returns a DeformResult;
+    check result.ok or result.stats["status"]."""
     problem = Deformation(mesh, anchors, handles, targets, metric, embedding=embedding,
-                          start=start, **options)
+                          start=start, volume_stiffness=volume_stiffness, tet_scale=tet_scale,
+                          **options)
     return problem.solve(progress=progress, cancel=cancel)
 
 
-def metrics(mesh, positions, metric="lsd"):
+def metrics(mesh, positions, metric="lsd", *, volume_stiffness=0.0, tet_scale=None):
     """Quality of positions (#V, 3): volume_ratio, stretch, min_det, max_det, inverted, energy,
-    max_energy and tet_energy (#T,) of the metric."""
+    max_energy and tet_energy (#T,) of the metric. The energies are those a Deformation with the
+    same volume_stiffness and tet_scale minimises (Psi(J U^-1) + kappa (log det J)^2); volume,
+    stretch and det are of J itself."""
     if not isinstance(mesh, TetMesh):
         raise ValueError(f"mesh must be a TetMesh, got {type(mesh).__name__}")
     X = _points(positions, "positions", mesh.num_vertices)
-    return _native.compute_metrics(mesh._native, X, _metric(metric))
+    metric = _metric(metric)
+    return _native.compute_metrics(mesh._native, X, metric,
+                                   _volume_stiffness(volume_stiffness, metric),
+                                   _tet_scale(tet_scale, mesh))
+
+
+def region_scale(mesh, vertex_weights, scale, frame=None):
+    """Per-tet scale targets (#T, 3, 3) for tet_scale: a region that prefers to grow by `scale`.
+
+    vertex_weights (#V,) in [0, 1] mark the region (e.g. a painted vertex group); scale is one
+    factor (isotropic) or three (s1, s2, s3) > 0 along the columns of frame (a 3x3 rotation,
+    default the identity: the mesh's axes). A tet's weight w is the mean of its four vertices'
+    weights, and its target is U(w) = R diag(s1^w, s2^w, s3^w) R^T: the identity at w = 0, the
+    full scale at w = 1, and in between the scale interpolated geometrically (in log space), so
+    that half a weight grows a tet by sqrt(s), not by (1 + s) / 2."""
+    if not isinstance(mesh, TetMesh):
+        raise ValueError(f"mesh must be a TetMesh, got {type(mesh).__name__}")
+    w = np.asarray(vertex_weights, dtype=np.float64)
+    if w.shape != (mesh.num_vertices,):
+        raise ValueError(f"vertex_weights must have {mesh.num_vertices} values, got shape "
+                         f"{w.shape}")
+    if not (np.isfinite(w).all() and w.min() >= 0.0 and w.max() <= 1.0):
+        raise ValueError("vertex_weights must be finite and in [0, 1]")
+    s = np.asarray(scale, dtype=np.float64)
+    s = np.full(3, float(s)) if s.ndim == 0 else s
+    if s.shape != (3,) or not (np.isfinite(s).all() and (s > 0.0).all()):
+        raise ValueError(f"scale must be one or three finite numbers > 0, got {scale!r}")
+    R = np.eye(3) if frame is None else np.asarray(frame, dtype=np.float64)
+    rotation = (R.shape == (3, 3) and np.isfinite(R).all()
+                and np.allclose(R.T @ R, np.eye(3), atol=1e-6) and np.linalg.det(R) > 0.0)
+    if not rotation:
+        raise ValueError("frame must be a 3x3 rotation (orthonormal, det +1)")
+    tet_w = w[mesh.tets].mean(axis=1)                       # (#T,)
+    D = np.exp(tet_w[:, None] * np.log(s)[None, :])         # (#T, 3): s^w
+    return np.ascontiguousarray(np.einsum("ij,tj,kj->tik", R, D, R))
 
 
 def vertex_distortion(mesh, tet_energy, metric="lsd", embedding=None):

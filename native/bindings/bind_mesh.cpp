@@ -70,34 +70,40 @@ void bindMesh(py::module_& m) {
     }
     return names;
   });
+  m.attr("DEFAULT_VOLUME_STIFFNESS") = kDefaultVolumeStiffness;
   m.def(
       "has_barrier", [](const std::string& metric) { return hasBarrier(metricFromName(metric)); },
       py::arg("metric"), "True for metrics that are infinite on inverted tets.");
   m.def(
       "energy_value",
-      [](const std::string& metric, const Mat3& J) {
-        return energyValue(metricFromName(metric), J);
+      [](const std::string& metric, const Mat3& J, double volume_stiffness) {
+        return energyValue(metricFromName(metric), J, volume_stiffness);
       },
-      py::arg("metric"), py::arg("J"), "Psi(J) of one deformation gradient.");
+      py::arg("metric"), py::arg("J"), py::arg("volume_stiffness") = 0.0,
+      "Psi(J) + volume_stiffness * (log det J)^2 of one deformation gradient.");
 
   m.def(
       "compute_metrics",
-      [](const TetMesh& mesh, const Points& X, const std::string& metric) {
+      [](const TetMesh& mesh, const Points& X, const std::string& metric, double volume_stiffness,
+         const py::object& tet_scale) {
         if (X.rows() != mesh.numVertices()) {
           throw std::invalid_argument("positions have " + std::to_string(X.rows()) +
                                       " rows, the mesh has " + std::to_string(mesh.numVertices()) +
                                       " vertices");
         }
         const Metric which = metricFromName(metric);
+        const std::vector<Mat3> U = toTetMatrices(tet_scale, mesh.numTets(), "tet_scale");
         ResultMetrics r;
         {
           py::gil_scoped_release release;
-          r = computeMetrics(mesh, X, which);
+          r = computeMetrics(mesh, X, which, volume_stiffness, U);
         }
         return metricsDict(r);
       },
       py::arg("mesh"), py::arg("positions"), py::arg("metric") = "lsd",
-      "Volume ratio, stretch, min/max det J, inverted tets, energies of positions.");
+      py::arg("volume_stiffness") = 0.0, py::arg("tet_scale") = py::none(),
+      "Volume ratio, stretch, min/max det J, inverted tets, energies of positions (those the "
+      "solver minimises with volume_stiffness and the (#T, 3, 3) tet_scale targets).");
 }
 
 }  // namespace tetdeform::python

@@ -169,9 +169,12 @@ void bindSolver(py::module_& m) {
   m.def(
       "solve",
       [](const TetMesh& mesh, const Constraints& constraints, const Points& start,
-         const std::string& metric, SolverOptions options, py::object progress,
-         CancelToken* cancel) {
-        const Objective objective(mesh, metricFromName(metric));
+         const std::string& metric, SolverOptions options, py::object progress, CancelToken* cancel,
+         double volume_stiffness, const py::object& tet_scale) {
+        const std::vector<Mat3> U = toTetMatrices(tet_scale, mesh.numTets(), "tet_scale");
+        const Objective objective(
+            mesh, U.empty() ? deformationTerms(mesh) : scaledDeformationTerms(mesh, U),
+            metricFromName(metric), volume_stiffness);
         ProgressBridge bridge(progress);
         if (!progress.is_none()) {
           options.progress = [&bridge](int it, double e) { return bridge(it, e); };
@@ -187,10 +190,13 @@ void bindSolver(py::module_& m) {
       },
       py::arg("mesh"), py::arg("constraints"), py::arg("start"), py::arg("metric") = "lsd",
       py::arg("options") = SolverOptions(), py::arg("progress") = py::none(),
-      py::arg("cancel") = nullptr,
+      py::arg("cancel") = nullptr, py::arg("volume_stiffness") = 0.0,
+      py::arg("tet_scale") = py::none(),
       "Minimises the distortion energy of mesh from start subject to constraints, with the GIL "
       "released. progress(iteration, energy) may return False to stop; cancel is a "
-      "CancelToken. Returns a dict with positions and the solver's figures.");
+      "CancelToken; volume_stiffness adds kappa (log det J)^2 per tet; tet_scale, a (#T, 3, 3) "
+      "array of per-tet target maps U, minimises Psi(J U^-1) (Fig. 5). Returns a dict with "
+      "positions and the solver's figures.");
 }
 
 }  // namespace tetdeform::python

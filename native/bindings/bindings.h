@@ -18,6 +18,8 @@ namespace py = pybind11;
 using Weights = Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor>;
 // Any 1-D integer array; converted (with a copy) only when it is not already C-contiguous int32.
 using IndexArray = py::array_t<int, py::array::c_style | py::array::forcecast>;
+// Any float array, as C-contiguous float64 (per-tet 3x3 matrices: shape (#T, 3, 3)).
+using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
 void bindMesh(py::module_& m);
 void bindSolver(py::module_& m);
@@ -29,6 +31,10 @@ std::vector<int> toIndices(const IndexArray& a, const char* what);
 // Mesh points from #P by 4 vertex indices (-1 for unused slots) and #P by 4 weights.
 std::vector<MeshPoint> toMeshPoints(const Eigen::Ref<const Tets>& vertices,
                                     const Eigen::Ref<const Weights>& weights);
+
+// Per-tet matrices U_t[i][j] = a[t, i, j] from a (#T, 3, 3) array; empty for None. Throws
+// std::invalid_argument on another shape.
+std::vector<Mat3> toTetMatrices(const py::object& a, int num_tets, const char* what);
 
 // The same points back as the two #P by 4 arrays.
 py::tuple fromMeshPoints(const std::vector<MeshPoint>& points);

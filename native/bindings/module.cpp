@@ -16,6 +16,21 @@ std::vector<int> toIndices(const IndexArray& a, const char* what) {
   return std::vector<int>(a.data(), a.data() + a.size());
 }
 
+std::vector<Mat3> toTetMatrices(const py::object& a, int num_tets, const char* what) {
+  if (a.is_none()) return {};
+  const DoubleArray m = DoubleArray::ensure(a);
+  if (!m || m.ndim() != 3 || m.shape(0) != num_tets || m.shape(1) != 3 || m.shape(2) != 3) {
+    throw std::invalid_argument(std::string(what) + " must be a float array of shape (" +
+                                std::to_string(num_tets) + ", 3, 3)");
+  }
+  std::vector<Mat3> U(num_tets);
+  const double* d = m.data();
+  for (int t = 0; t < num_tets; ++t)
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) U[t](i, j) = d[9 * t + 3 * i + j];
+  return U;
+}
+
 std::vector<MeshPoint> toMeshPoints(const Eigen::Ref<const Tets>& vertices,
                                     const Eigen::Ref<const Weights>& weights) {
   if (vertices.rows() != weights.rows()) {
