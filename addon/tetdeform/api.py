@@ -18,17 +18,43 @@ import sys
 
 import numpy as np
 
+
+def _load_failure(error):
+    """What to tell the user when _native does not load, by its real cause: a shared library
+    the module needs is missing, or the module is not built for this Python (whose version is
+    the one that counts; Blender's sys.executable is Blender itself, not an interpreter)."""
+    import glob
+    import os
+    text = str(error)
+    here = os.path.dirname(os.path.abspath(__file__))
+    version = f"{sys.version_info.major}.{sys.version_info.minor}"
+    built = [os.path.basename(p) for p in glob.glob(os.path.join(here, "_native*.so"))]
+    # The dynamic loader names the library it could not use first ("libx.so.1: reason").
+    library = os.path.basename(text.split(":")[0].strip())
+    if ".so" in library and not library.startswith("_native"):
+        return (f"tetdeform: the native module needs the shared library {library}, which this "
+                f"machine lacks or cannot load ({text}). Install it (on Debian/Ubuntu: TetGen "
+                "is libtet1.5, CHOLMOD libcholmod3, OpenMP libgomp1), or use a zip that "
+                "bundles it")
+    if not built:
+        return (f"tetdeform: the native module _native is not built ({text}). Build it for "
+                f"Python {version}: TETDEFORM_PYTHON=<a python{version}> bash scripts/setup.sh")
+    return (f"tetdeform: cannot load the native module ({text}). Found {', '.join(built)}; this "
+            f"Python is {version} ({sys.version.split()[0]}): a module loads only into the "
+            f"Python minor version it was built for. Build it with TETDEFORM_PYTHON=<a "
+            f"python{version}> bash scripts/setup.sh")
+
+
 try:
     from . import _native
-except ImportError as error:  # the module is built per Python version: say which one is needed
-    raise ImportError(
-        f"tetdeform: cannot load the native module _native ({error}). It must be built for this "
-        f"Python ({sys.version.split()[0]}, {sys.executable}): TETDEFORM_PYTHON=<this python> "
-        "bash scripts/setup.sh") from error
+except ImportError as error:
+    raise ImportError(_load_failure(error)) from error
 
 __all__ = ["TetMesh", "Embedding", "Deformation", "DeformResult", "CancelToken", "METRICS",
            "DEFAULT_VOLUME_STIFFNESS", "tetrahedralize", "cage", "embed", "deform", "metrics",
-           "check_surface", "bar", "boundary_faces", "vertex_distortion", "region_scale"]
+           "check_surface", "bar", "boundary_faces", "vertex_distortion", "region_scale",
+           "CompatibleState", "MorphResult", "compatible_state", "fit_cage", "interpolate",
+           "morph_sequence", "deformation_gradients", "transfer"]
 
 METRICS = tuple(_native.metric_names())  # "lsd", "imr", "arap", "stretch"
 # The volume_stiffness to offer when volume matters: the bar's +-37.5% stretch keeps its volume
@@ -404,6 +430,10 @@ class Deformation:
             raise ValueError(f"{len(groups)} handle groups but {len(from_transforms)} "
                              "from_transforms")
         self.constraints = _native.Constraints()
+        self._held = {}
+        if embedding is not None:  # groups that follow one affine map of the cage each
+            rigid = [anchors] + [g for g, t in zip(groups, targets) if np.shape(t) == (4, 4)]
+            self._held = dict(zip((id(g) for g in rigid), _held_cage_vertices(embedding, rigid)))
         self._add_anchors(anchors)
         # What each group reaches, so that a later solve warm-started from this one can go on.
         self.transforms = []
@@ -413,14 +443,28 @@ class Deformation:
     def _start_points(self):
         return self.embedding.apply(self.start) if self.embedding is not None else self.start
 
+    def _weighted(self, group):
+        """(vertices (k, 4), weights (k, 4), cage vertices held outright, rest of the points) of
+        an embedded group: the cage vertices _held_cage_vertices found as single-vertex rows
+        (weight 1), then the group's other points as they are embedded."""
+        held, points = self._held.get(id(group), (np.zeros(0, np.int32), group))
+        vertices, weights = self.embedding.points(points)
+        if len(held):
+            single = np.zeros((len(held), 4))
+            single[:, 0] = 1.0
+            vertices = np.concatenate([np.repeat(held[:, None], 4, axis=1), vertices])
+            weights = np.concatenate([single, weights])
+        return vertices.astype(np.int32), weights, held, points
+
     def _add_anchors(self, anchors):
         if len(anchors) == 0:
             return
         if self.embedding is None:
             self.constraints.add_anchors(anchors, self.start)
         else:
-            self.constraints.add_points(*self.embedding.points(anchors),
-                                        self._start_points()[anchors])
+            vertices, weights, held, points = self._weighted(anchors)
+            self.constraints.add_points(vertices, weights, np.concatenate(
+                [self.start[held], self._start_points()[points]]))
 
     def _add_handle(self, name, group, target, start_transform):
         """Adds one handle group; returns its final transform (None for position targets)."""
@@ -432,7 +476,7 @@ class Deformation:
             if self.embedding is None:
                 self.constraints.add_handle_transform(group, to, start)
             else:
-                self.constraints.add_points_transform(*self.embedding.points(group), to, start)
+                self.constraints.add_points_transform(*self._weighted(group)[:2], to, start)
             return to
         positions = _points(target, f"the targets of {name}", len(group))
         if self.embedding is None:
@@ -464,6 +508,66 @@ class Deformation:
         result = DeformResult(positions, points, stats, quality["tet_energy"], r["energy_history"])
         result.problem = self
         return result
+
+
+def _held_cage_vertices(embedding, groups, tolerance=1e-8, sample=32):
+    """Per group of embedded points that follow one affine map of the cage (anchors, transform
+    handles): (cage vertices held outright, the group's other points). Where a cage tet holds
+    points of a group whose barycentric coordinates have rank 4, holding those points holds the
+    tet's four vertices to the map, and with them every point of the tet: the points of such
+    tets become their tets' vertices, fixed outright (exactly the same constraint, without a
+    row each for the null-space SVD, whose cost grows with the rows). Vertices two groups would
+    hold are left to the rows. Up to `sample` points per tet, spread over its points, decide its
+    rank (a subset can only find a lower rank, which keeps the rows)."""
+    tets_of, vertices_of = [], []
+    for group in groups:
+        tets, vertices = _spanned_tets(embedding, np.asarray(group), tolerance, sample)
+        tets_of.append(tets)
+        vertices_of.append(vertices)
+    claims = np.concatenate([np.unique(v) for v in vertices_of]) if groups else np.zeros(0)
+    values, counts = np.unique(claims, return_counts=True)
+    shared = values[counts > 1]
+    result = []
+    for group, tets, vertices in zip(groups, tets_of, vertices_of):
+        keep = ~np.isin(vertices, shared).any(axis=1)
+        tets, vertices = tets[keep], vertices[keep]
+        others = np.asarray(group)[~np.isin(embedding.tet[group], tets)]
+        result.append((np.unique(vertices).astype(np.int32), others.astype(np.int32)))
+    return result
+
+
+def _spanned_tets(embedding, points, tolerance, sample):
+    """(tets, their (m, 4) vertices) of the tets in which `points` have barycentric
+    coordinates of rank 4: Gram-Schmidt with pivoting on every tet's rows at once."""
+    if len(points) == 0:
+        return np.zeros(0, np.int32), np.zeros((0, 4), np.int32)
+    tet = embedding.tet[points]
+    order = np.argsort(tet, kind="stable")
+    tets, first, counts = np.unique(tet[order], return_index=True, return_counts=True)
+    slot = np.arange(len(points)) - np.repeat(first, counts)
+    step = np.repeat(-(-counts // sample), counts)  # every step-th point: spread over the tet
+    used = slot % step == 0
+    owner = np.repeat(np.arange(len(tets)), counts)[used]
+    rows = np.zeros((len(tets), min(counts.max(), sample), 4))
+    rows[owner, (slot // step)[used]] = embedding.bary[points[order[used]]]
+    # Rows are comparable only against the same four vertices, in the same order.
+    vertices = embedding.vertices[points[order]]
+    same = (vertices == vertices[np.repeat(first, counts)]).all(axis=1)
+    consistent = np.bincount(np.repeat(np.arange(len(tets)), counts), ~same,
+                             minlength=len(tets)) == 0
+    rank = np.zeros(len(tets), dtype=np.int32)
+    each = np.arange(len(tets))
+    for _ in range(4):
+        norms = np.linalg.norm(rows, axis=2)
+        pick = norms.argmax(axis=1)
+        size = norms[each, pick]
+        found = size > tolerance
+        rank += found
+        q = rows[each, pick] / np.where(found, size, 1.0)[:, None]
+        q[~found] = 0.0
+        rows -= np.einsum("tpk,tk->tp", rows, q)[:, :, None] * q[:, None, :]
+    full = (rank == 4) & consistent
+    return tets[full], vertices[first[full]]
 
 
 def _handle_groups(handles, targets, driven=False):
@@ -542,9 +646,10 @@ def metrics(mesh, positions, metric="lsd", *, volume_stiffness=0.0, tet_scale=No
 def region_scale(mesh, vertex_weights, scale, frame=None):
     """Per-tet scale targets (#T, 3, 3) for tet_scale: a region that prefers to grow by `scale`.
 
-    vertex_weights (#V,) in [0, 1] mark the region (e.g. a painted vertex group); scale is one
-    factor (isotropic) or three (s1, s2, s3) > 0 along the columns of frame (a 3x3 rotation,
-    default the identity: the mesh's axes). A tet's weight w is the mean of its four vertices'
+    vertex_weights (#V,) in [0, 1] on the tet mesh's (or cage's) vertices mark the region: for a
+    vertex group painted on the object, regions.tet_vertex_weights(mesh, weights, embedding)
+    carries it to every tet vertex. scale is one factor (isotropic) or three (s1, s2, s3) > 0
+    along the columns of frame (a 3x3 rotation, default the identity: the mesh's axes). A tet's weight w is the mean of its four vertices'
     weights, and its target is U(w) = R diag(s1^w, s2^w, s3^w) R^T: the identity at w = 0, the
     full scale at w = 1, and in between the scale interpolated geometrically (in log space), so
     that half a weight grows a tet by sqrt(s), not by (1 + s) / 2."""
@@ -588,3 +693,311 @@ def vertex_distortion(mesh, tet_energy, metric="lsd", embedding=None):
     total = np.bincount(tets, weights * np.repeat(excess, 4), minlength=mesh.num_vertices)
     volume = np.bincount(tets, weights, minlength=mesh.num_vertices)
     return np.divide(total, volume, out=np.zeros_like(total), where=volume > 0)
+
+
+# --- applications: compatible states and interpolation (Sec. 5.2) -------------------------
+
+# Options of the untangler (compatible_state, fit_cage) besides the solver's.
+_UNTANGLE_OPTIONS = ("max_outer", "max_inner")
+
+
+class CompatibleState:
+    """A tet state compatible with a mesh or cage: positions (#V, 3) flip-free; stats: status,
+    iterations, seconds, inverted, min_det, message (and residual for a cage fit); residual:
+    (#P, 3) targets minus the fitted embedded points (cage fit), else None."""
+
+    def __init__(self, positions, stats, residual=None):
+        self.positions = positions
+        self.stats = stats
+        self.residual = residual
+
+    def __repr__(self):
+        return f"CompatibleState({self.stats['status']}, {self.stats['inverted']} inverted)"
+
+
+class MorphResult:
+    """positions: one (#V, 3) array per sample reached; stats: one dict per sample (status,
+    iterations, seconds, inverted, min_det, volume, energy); status and message of the whole
+    sequence ("converged" when every sample was reached); total_seconds."""
+
+    def __init__(self, positions, stats, status, message, total_seconds):
+        self.positions = positions
+        self.stats = stats
+        self.status = status
+        self.message = message
+        self.total_seconds = total_seconds
+
+    @property
+    def ok(self):
+        return self.status == "converged"
+
+    def __repr__(self):
+        return (f"MorphResult({self.status}, {len(self.positions)} samples, "
+                f"{self.total_seconds:.3f} s)")
+
+
+def _split_options(options, names):
+    """(options named in names, the rest)."""
+    own = {k: options.pop(k) for k in list(options) if k in names}
+    return own, options
+
+
+def _untangle_options(own):
+    values = {"max_outer": 60, "max_inner": 400}
+    for name, value in own.items():
+        if not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        values[name] = int(value)
+    return values
+
+
+def _barrier_metric(metric):
+    _metric(metric)
+    if metric not in ("lsd", "imr"):
+        raise ValueError(f"metric {metric!r} has no barrier: a flip-free state needs lsd or imr")
+    return metric
+
+
+def _states(mesh, states, name="states"):
+    """The states as checked (#V, 3) arrays, each flip-free on the tets of mesh."""
+    if not isinstance(mesh, TetMesh):
+        raise ValueError(f"mesh must be a TetMesh, got {type(mesh).__name__}")
+    if not isinstance(states, (list, tuple)) or len(states) < 1:
+        raise ValueError(f"{name} must be a list of (#V, 3) arrays")
+    checked = []
+    for k, state in enumerate(states):
+        X = _points(state, f"state {k}", mesh.num_vertices)
+        q = _native.compute_metrics(mesh._native, X, "stretch")
+        if q["inverted"]:
+            bad = int(np.argmax(np.isinf(_native.compute_metrics(mesh._native, X, "lsd")
+                                         ["tet_energy"])))
+            raise ValueError(f"state {k} is not flip-free on the mesh's tets: {q['inverted']} "
+                             f"inverted or flat tets (first: tet {bad})")
+        checked.append(X)
+    return checked
+
+
+def _anchors(mesh, anchors, states):
+    if anchors is None:
+        return np.zeros(0, dtype=np.int32)
+    idx = _vertex_set(anchors, "anchors", mesh.num_vertices)
+    if len(idx):
+        P = states[0][idx]
+        s = np.linalg.svd(P - P.mean(axis=0), compute_uv=False) if len(idx) >= 3 else [1, 0]
+        if len(idx) < 3 or s[1] <= 1e-9 * max(s[0], 1e-300):
+            raise ValueError("anchors must hold at least three non-collinear vertices to fix the "
+                             "rigid motion (or give none: each result is then aligned rigidly "
+                             "to the blend of the states)")
+    return idx
+
+
+def _sample_stats(mesh, positions, r, metric):
+    q = metrics(mesh, positions, metric)
+    return {"status": r["status"], "message": r["message"], "iterations": r["iterations"],
+            "seconds": r["seconds"], "energy": r["energy"], "inverted": q["inverted"],
+            "min_det": q["min_det"], "volume": q["volume_ratio"] * mesh.volume}
+
+
+def compatible_state(mesh, surface_targets, metric="lsd", **options):
+    """The tet state M_1 of a mesh bind: the first mesh.num_surface_vertices vertices at
+    surface_targets (num_surface_vertices, 3), e.g. a shape key or another object with the same
+    vertices and faces; the interior untangled from the rest positions (Garanzha et al. 2021)
+    and then minimised under `metric` with the surface held, so parts may turn by any angle.
+    options: solver options (max_iterations, ...) and the untangler's max_outer, max_inner.
+    Raises ValueError naming the tets and vertices that stay inverted when no flip-free interior
+    is found (e.g. the target surface intersects itself)."""
+    if not isinstance(mesh, TetMesh):
+        raise ValueError(f"mesh must be a TetMesh, got {type(mesh).__name__}")
+    n = mesh.num_surface_vertices
+    if n < 1:
+        raise ValueError("the mesh has no surface vertices (a cage?): use fit_cage")
+    targets = _points(surface_targets, "surface_targets", n)
+    own, rest = _split_options(dict(options), _UNTANGLE_OPTIONS)
+    untangle = _untangle_options(own)
+    native = _solver_options(rest)
+    r = _native.compatible_state(mesh._native, list(range(n)), targets, _barrier_metric(metric),
+                                 native, untangle["max_outer"], untangle["max_inner"])
+    if not r["ok"]:
+        raise ValueError(f"compatible_state: {r['message']}")
+    q = metrics(mesh, r["positions"], metric)
+    stats = {"status": r["status"], "iterations": r["iterations"], "seconds": r["seconds"],
+             "inverted": q["inverted"], "min_det": q["min_det"], "message": r["message"]}
+    return CompatibleState(r["positions"], stats)
+
+
+def fit_cage(cage, embedding, targets, metric="lsd", data_weight=1e4, **options):
+    """Cage positions fitted flip-free to a target shape given as targets (#P, 3) of the
+    embedded points: the untangler's energy plus a least-squares data term of weight
+    data_weight (relative to the bounding-box diagonal). The fit is soft: .residual (#P, 3) is
+    targets - embedding.apply(positions) and stats["residual"] its largest norm, for the caller
+    to blend in (exact at t = 1). options: max_outer, max_inner."""
+    if not isinstance(cage, TetMesh):
+        raise ValueError(f"cage must be a TetMesh, got {type(cage).__name__}")
+    if not isinstance(embedding, Embedding) or embedding.num_cage_vertices != cage.num_vertices:
+        raise ValueError("embedding must be an Embedding made for this cage")
+    Y = _points(targets, "targets", embedding.num_points)
+    if not (np.isfinite(data_weight) and data_weight > 0):
+        raise ValueError(f"data_weight must be > 0, got {data_weight!r}")
+    own, rest = _split_options(dict(options), _UNTANGLE_OPTIONS)
+    if rest:
+        raise ValueError(f"unknown fit_cage options: {', '.join(rest)}")
+    untangle = _untangle_options(own)
+    r = _native.fit_cage(cage._native, embedding.vertices, embedding.bary, Y,
+                         _barrier_metric(metric), float(data_weight), untangle["max_outer"],
+                         untangle["max_inner"])
+    if not r["ok"]:
+        raise ValueError(f"fit_cage: {r['message']}")
+    q = metrics(cage, r["positions"], metric)
+    stats = {"status": r["status"], "iterations": r["iterations"], "seconds": r["seconds"],
+             "inverted": q["inverted"], "min_det": q["min_det"], "message": r["message"],
+             "residual": r["max_residual"]}
+    return CompatibleState(r["positions"], stats, r["residual"])
+
+
+def interpolate(mesh, states, weights, start=None, anchors=None, metric="lsd", cancel=None,
+                **options):
+    """One K-way blend of flip-free states (a list of K (#V, 3) arrays over mesh's tets) with
+    weights (K,) >= 0: minimises sum_k w_k E_k (Eq. 6 for K = 2) from start (default: the state
+    of largest weight). Anchors go to the blend of their positions in the states; without
+    anchors the result is aligned rigidly to the blend sum_k w_k M_k. Returns a DeformResult."""
+    states = _states(mesh, states)
+    w = np.asarray(weights, dtype=np.float64).ravel()
+    if w.shape != (len(states),) or not np.isfinite(w).all() or (w < 0).any() or w.sum() <= 0:
+        raise ValueError(f"weights must be {len(states)} finite values >= 0, not all zero")
+    X0 = states[int(np.argmax(w))] if start is None else _points(start, "start", mesh.num_vertices)
+    idx = _anchors(mesh, anchors, states)
+    r = _native.interpolate(mesh._native, states, w.tolist(), X0, idx.tolist(), _metric(metric),
+                            _solver_options(options), cancel)
+    if r["status"] == "invalid_input":
+        raise ValueError(r["message"])
+    stats = _sample_stats(mesh, r["positions"], r, metric)
+    quality = metrics(mesh, r["positions"], metric)
+    stats.update({key: quality[key] for key in ("volume_ratio", "stretch", "max_det",
+                                                "max_energy")})
+    stats["targets_reached"] = r["reach_iterations"] > 0
+    return DeformResult(r["positions"], r["positions"], stats, quality["tet_energy"],
+                        r["energy_history"])
+
+
+def morph_sequence(mesh, states, samples, anchors=None, progress=None, cancel=None,
+                   metric="lsd", predictor=True, **options):
+    """The morph through a chain of flip-free states M_0..M_{K-1} (a list of (#V, 3) arrays over
+    mesh's tets) at sorted samples in [0, K-1]: sample s in segment i = floor(s) blends states i
+    and i+1 with t = s - i (Eq. 6); integer samples are the states exactly. Each sample starts
+    from the one before (predicted by extrapolation, cut at the flip bound). progress(i, n)
+    after each sample may return False to stop. A sample that cannot be reached flip-free ends
+    the sequence with a status naming it; the samples before it are kept. Returns MorphResult."""
+    states = _states(mesh, states)
+    if len(states) < 2:
+        raise ValueError("a morph needs at least two states")
+    s = np.asarray(samples, dtype=np.float64).ravel()
+    if s.size == 0 or not np.isfinite(s).all():
+        raise ValueError("samples must be a non-empty list of finite values")
+    if s.min() < 0 or s.max() > len(states) - 1:
+        raise ValueError(f"samples must lie in [0, {len(states) - 1}], got {s.min()}..{s.max()}")
+    if (np.diff(s) <= 0).any():
+        raise ValueError(f"samples must be strictly increasing (sample "
+                         f"{int(np.argmax(np.diff(s) <= 0)) + 1})")
+    idx = _anchors(mesh, anchors, states)
+    r = _native.morph_sequence(mesh._native, states, s.tolist(), idx.tolist(), _metric(metric),
+                               _solver_options(options), bool(predictor), progress, cancel)
+    positions = [sample["positions"] for sample in r["samples"]]
+    stats = [_sample_stats(mesh, X, sample, metric) for X, sample in zip(positions, r["samples"])]
+    return MorphResult(positions, stats, r["status"], r["message"], r["total_seconds"])
+
+
+# --- applications: deformation transfer (Sec. 5.3, Eq. 7) ---------------------------------
+
+def deformation_gradients(mesh, deformed):
+    """(#T, 3, 3) per-tet G = A(deformed) A(rest)^-1 of a flip-free deformed state (#V, 3)."""
+    if not isinstance(mesh, TetMesh):
+        raise ValueError(f"mesh must be a TetMesh, got {type(mesh).__name__}")
+    X = _points(deformed, "deformed", mesh.num_vertices)
+    try:
+        return _native.deformation_gradients(mesh._native, X)
+    except ValueError as error:
+        raise ValueError(f"deformation_gradients: {error}") from None
+
+
+def _edge_matrices(X, tets):
+    """(#T, 3, 3) edge matrices [x1 - x0, x2 - x0, x3 - x0] (as columns) of tets in X."""
+    return np.stack([X[tets[:, k]] - X[tets[:, 0]] for k in (1, 2, 3)], axis=2)
+
+
+def _overlap_gradients(source, source_deformed, target, G):
+    """(per-target-tet gradients, how many target tets reach outside the source): the target's
+    rest vertices follow the source's deformation through their embedding in the source's rest
+    tets, and each target tet takes the gradient of that map over the whole tet. (Sampling G at
+    target centroids instead lost 16 of 90 degrees of a bend on a differently tetrahedralized
+    bar: a point sample misses how the source's strain varies across the target tet.) Where the
+    extrapolated map flattens or inverts a tet, the source tet nearest its centroid gives G."""
+    placed = embed(source, target.vertices)
+    moved = placed.apply(source_deformed)
+    A = _edge_matrices(target.vertices, target.tets)
+    H = _edge_matrices(moved, target.tets) @ np.linalg.inv(A)
+    outside = (placed.bary < -1e-9).any(axis=1)
+    reaching_out = outside[target.tets].any(axis=1)
+    bad = ~(np.linalg.det(H) > 1e-9)
+    if bad.any():
+        centroids = target.vertices[target.tets[bad]].mean(axis=1)
+        H[bad] = G[embed(source, centroids).tet]
+    return np.ascontiguousarray(H), int(reaching_out.sum())
+
+
+def transfer(source, source_deformed, target, anchors=None, correspondence="compatible",
+             metric="lsd", cancel=None, max_step_degrees=30.0, **options):
+    """Deformation transfer (Eq. 7): the deformed target whose tets take the source's per-tet
+    deformation gradients, under `metric`, from the target's rest.
+
+    source: TetMesh (rest) and source_deformed (#Vs, 3), its flip-free deformed state; target:
+    TetMesh. correspondence "compatible": the two share their tets (the paper's case, e.g. a
+    target made from the source's tets by compatible_state); "overlap": any two meshes whose
+    rest shapes overlap in one space; the target's vertices follow the source's deformation
+    through their embedding in the source's tets, and each target tet takes the gradient of that
+    map (stats["unmatched"] counts the target tets reaching outside the source, where it is
+    extrapolated). anchors:
+    target vertices kept at rest; without them the rigid motion is pinned and the result moved
+    rigidly as the source moved as a whole (its volume-weighted best fit). The gradients are
+    followed from the identity in steps of at most max_step_degrees of rotation. Returns a
+    DeformResult (stats as deform's, plus unmatched and steps)."""
+    for name, mesh in (("source", source), ("target", target)):
+        if not isinstance(mesh, TetMesh):
+            raise ValueError(f"{name} must be a TetMesh, got {type(mesh).__name__}")
+    G = deformation_gradients(source, source_deformed)
+    unmatched = 0
+    if correspondence == "compatible":
+        if source.num_tets != target.num_tets or not np.array_equal(
+                np.sort(source.tets, axis=1), np.sort(target.tets, axis=1)):
+            raise ValueError("compatible transfer needs the same tets in source and target "
+                             f"({source.num_tets} and {target.num_tets} tets): make the target's "
+                             "tets with compatible_state, or use correspondence='overlap'")
+    elif correspondence == "overlap":
+        G, unmatched = _overlap_gradients(source, source_deformed, target, G)
+    else:
+        raise ValueError(f"unknown correspondence {correspondence!r}: choose compatible or "
+                         "overlap")
+    if not (np.isfinite(max_step_degrees) and max_step_degrees > 0):
+        raise ValueError(f"max_step_degrees must be > 0, got {max_step_degrees!r}")
+    idx = np.zeros(0, dtype=np.int32) if anchors is None else \
+        _vertex_set(anchors, "anchors", target.num_vertices)
+    if len(idx):
+        reference = target.vertices
+    else:
+        weights = _native.vertex_volumes(source._native)
+        fit = _native.rigid_fit(source.vertices, np.ascontiguousarray(source_deformed,
+                                                                      dtype=np.float64), weights)
+        reference = target.vertices @ fit[:3, :3].T + fit[:3, 3]
+    r = _native.transfer(target._native, np.ascontiguousarray(G), idx, reference,
+                         _metric(metric), float(max_step_degrees), _solver_options(options),
+                         cancel)
+    if r["status"] == "invalid_input":
+        raise ValueError(r["message"])
+    quality = metrics(target, r["positions"], metric)
+    stats = {key: r[key] for key in ("status", "message", "iterations", "seconds", "energy",
+                                     "cg_iterations", "linear_solver")}
+    stats.update({key: quality[key] for key in ("volume_ratio", "stretch", "min_det",
+                                                "max_det", "inverted", "max_energy")})
+    stats.update(unmatched=int(unmatched), targets_reached=True, handle_error=0.0)
+    usable = r["status"] in _USABLE
+    positions = r["positions"] if usable else target.vertices
+    return DeformResult(positions, positions, stats, quality["tet_energy"], r["energy_history"])

@@ -68,4 +68,6 @@ PYBIND11_MODULE(_native, m) {
   tetdeform::python::bindMesh(m);
   tetdeform::python::bindSolver(m);
   tetdeform::python::bindMeshing(m);
+  tetdeform::python::bindApplications(m);
+  tetdeform::python::bindTransfer(m);
 }
