@@ -9,7 +9,7 @@ from bpy.props import BoolProperty, FloatVectorProperty, IntVectorProperty
 from bpy.types import Operator
 from mathutils import Matrix, Vector
 
-from . import api, helpers
+from . import api, helpers, regions
 
 # Events a running solve lets through, so that the view can still be navigated.
 _NAVIGATION = {'MIDDLEMOUSE', 'WHEELUPMOUSE', 'WHEELDOWNMOUSE', 'TRACKPADPAN', 'TRACKPADZOOM',
@@ -274,6 +274,32 @@ def _shape_key_handles(obj, rest):
     return moved.astype(np.int32), positions[moved]
 
 
+def _scale_axes(obj, frame):
+    """The rotation (3x3) whose columns are the Scale axes in the solve frame."""
+    settings = obj.tetdeform
+    if settings.scale_axes == 'OBJECT':
+        linear = frame.linear
+    else:
+        axes = settings.scale_axes_object
+        if axes is None or not axes.users_scene:
+            raise UserError("Pick the Empty whose axes Scale follows, or set Axes to Object")
+        linear = np.array(axes.matrix_world)[:3, :3]
+    u, _s, vt = np.linalg.svd(linear)
+    rotation = u @ vt
+    return rotation if np.linalg.det(rotation) > 0 else -rotation  # a mirror: the same axes
+
+
+def _scale_region(obj, frame, mesh, embedding):
+    """Per-tet scale targets (#T, 3, 3) of the Scale Region group (Fig. 5)."""
+    settings = obj.tetdeform
+    members, weights = _group_members(obj, settings.scale_group, "scale region")
+    painted = np.zeros(len(obj.data.vertices))
+    painted[members] = weights
+    on_tets = regions.tet_vertex_weights(mesh, painted, embedding)
+    return api.region_scale(mesh, on_tets, tuple(settings.scale_factors),
+                            frame=_scale_axes(obj, frame))
+
+
 def _check_result_key(obj):
     name = obj.tetdeform.result_shape_key
     keys = obj.data.shape_keys
@@ -311,15 +337,21 @@ def gather(obj, start=None):
         names.append(f"the shape key '{settings.handle_shape_key}'")
         groups.append(vertices)
         targets.append(frame.points(positions))
-    if not groups:
-        raise UserError("No handles: add a handle (a vertex group and a control Empty) or choose "
-                        "a shape key for Shape Key Handles")
+    tet_scale = _scale_region(obj, frame, mesh, embedding) if settings.scale_group else None
+    if not groups and tet_scale is None:
+        raise UserError("No handles: add a handle (a vertex group and a control Empty), choose "
+                        "a shape key for Shape Key Handles, or a Scale Region")
+    if settings.volume_stiffness > 0 and settings.metric not in ('LSD', 'IMR'):
+        raise UserError(f"Volume Stiffness works with LSD and IMR: set it to 0 for "
+                        f"{settings.metric}")
     positions, from_transforms = (None, None) if start is None else \
         _warm_start(mesh, names, start)
     try:
-        problem = api.Deformation(mesh, anchors, groups, targets, settings.metric.lower(),
-                                  embedding=embedding, start=positions, handle_names=names,
-                                  from_transforms=from_transforms, mode=settings.solver_mode,
+        problem = api.Deformation(mesh, anchors, groups or None, targets or None,
+                                  settings.metric.lower(), embedding=embedding, start=positions,
+                                  handle_names=names, from_transforms=from_transforms,
+                                  volume_stiffness=settings.volume_stiffness,
+                                  tet_scale=tet_scale, mode=settings.solver_mode,
                                   max_iterations=settings.max_iterations,
                                   gradient_tolerance=settings.gradient_tolerance,
                                   time_limit_seconds=settings.time_limit)

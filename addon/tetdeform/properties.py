@@ -60,6 +60,21 @@ class TetDeformSettings(PropertyGroup):
         name="Shape Key Handles",
         description="Vertices moved in this shape key are handles kept where the key puts them")
 
+    # --- scale region (Fig. 5: a part that prefers to grow or shrink) ---
+    scale_group: StringProperty(
+        name="Scale Region", description="Vertex group whose tets prefer to grow by Scale "
+                                         "(weights blend from no change at 0 to Scale at 1)")
+    scale_factors: FloatVectorProperty(
+        name="Scale", size=3, default=(1.5, 1.5, 1.5), min=0.01, soft_max=4.0,
+        description="Growth of the region along the three axes (1: unchanged)")
+    scale_axes: EnumProperty(
+        name="Axes", default='OBJECT',
+        items=(('OBJECT', "Object", "The object's own axes"),
+               ('CONTROL', "Empty", "The axes of an Empty (scale in any direction)")))
+    scale_axes_object: PointerProperty(
+        name="Axes Empty", type=bpy.types.Object,
+        description="Object whose rotation gives the axes of Scale")
+
     # --- solve ---
     metric: EnumProperty(
         name="Metric", default='LSD',
@@ -67,6 +82,12 @@ class TetDeformSettings(PropertyGroup):
                 "Least scaling distortion (Song & Liu): resists stretch, keeps volume"),
                ('IMR', "IMR", "Inverse mean ratio (Mesquite): the paper's comparison"),
                ('ARAP', "ARAP", "As-rigid-as-possible: ||J - R||^2")))
+    volume_stiffness: FloatProperty(
+        name="Volume Stiffness", default=0.0, min=0.0, soft_max=32.0, step=100,
+        description="Adds stiffness * (log det J)^2 per tet so that volume is kept under "
+                    "stretching and squashing too (0: the paper's LSD, which lets a stretched "
+                    "part widen; 10 keeps a bar's volume within 2% at 37.5% stretch). LSD and "
+                    "IMR only")
     result_shape_key: StringProperty(
         name="Result Key", default="TetDeform",
         description="Shape key (relative to Basis) the result is written to; solving replaces it")

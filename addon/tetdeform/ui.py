@@ -122,6 +122,22 @@ class VIEW3D_PT_tetdeform_handles(_Sidebar, Panel):
             layout.label(text="Key handles: add shape keys", icon='SHAPEKEY_DATA')
 
 
+class VIEW3D_PT_tetdeform_scale(_Sidebar, Panel):
+    bl_label = "Scale Region"
+    bl_parent_id = "VIEW3D_PT_tetdeform_handles"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        layout = self.layout
+        obj = context.active_object
+        settings = obj.tetdeform
+        _labelled(layout, "Region", settings, "scale_group", (obj, "vertex_groups"))
+        layout.column(align=True).prop(settings, "scale_factors")
+        _labelled(layout, "Axes", settings, "scale_axes")
+        if settings.scale_axes == 'CONTROL':
+            _labelled(layout, "Empty", settings, "scale_axes_object")
+
+
 class VIEW3D_PT_tetdeform_solve(_Sidebar, Panel):
     bl_label = "Solve"
     bl_parent_id = "VIEW3D_PT_tetdeform"
@@ -130,6 +146,7 @@ class VIEW3D_PT_tetdeform_solve(_Sidebar, Panel):
         layout = self.layout
         settings = context.active_object.tetdeform
         layout.row().prop(settings, "metric", expand=True)
+        layout.prop(settings, "volume_stiffness")
         _labelled(layout, "Result", settings, "result_shape_key")
         layout.prop(settings, "use_heat_map")
         layout.operator("object.tetdeform_solve", icon='PLAY')
@@ -180,8 +197,8 @@ class VIEW3D_PT_tetdeform_stats(_Sidebar, Panel):
 
 
 _classes = (OBJECT_UL_tetdeform_handles, VIEW3D_PT_tetdeform, VIEW3D_PT_tetdeform_bind,
-            VIEW3D_PT_tetdeform_handles, VIEW3D_PT_tetdeform_solve, VIEW3D_PT_tetdeform_advanced,
-            VIEW3D_PT_tetdeform_stats)
+            VIEW3D_PT_tetdeform_handles, VIEW3D_PT_tetdeform_scale, VIEW3D_PT_tetdeform_solve,
+            VIEW3D_PT_tetdeform_advanced, VIEW3D_PT_tetdeform_stats)
 
 
 def register():
