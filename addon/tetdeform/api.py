@@ -945,7 +945,7 @@ def _overlap_gradients(source, source_deformed, target, G):
 
 
 def transfer(source, source_deformed, target, anchors=None, correspondence="compatible",
-             metric="lsd", cancel=None, max_step_degrees=30.0, **options):
+             metric="lsd", cancel=None, max_step_degrees=90.0, **options):
     """Deformation transfer (Eq. 7): the deformed target whose tets take the source's per-tet
     deformation gradients, under `metric`, from the target's rest.
 

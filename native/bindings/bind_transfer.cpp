@@ -67,7 +67,7 @@ void bindTransfer(py::module_& m) {
         return resultDict(std::move(r));
       },
       py::arg("target"), py::arg("gradients"), py::arg("anchors"), py::arg("reference"),
-      py::arg("metric") = "lsd", py::arg("max_step_degrees") = 30.0,
+      py::arg("metric") = "lsd", py::arg("max_step_degrees") = 90.0,
       py::arg("options") = SolverOptions(), py::arg("cancel") = nullptr,
       "The deformed target whose tets take the gradients (#T, 3, 3) (Eq. 7); anchors stay, "
       "without them the result is moved rigidly onto reference (#V, 3).");

@@ -64,7 +64,7 @@ SolveResult transfer(const TetMesh& target, const std::vector<Mat3>& G,
 
   Points X = target.rest();
   SolveResult r;
-  int iterations = 0;
+  int iterations = 0, cg_iterations = 0;
   double seconds = 0.0;
   for (int k = 1; k <= steps; ++k) {
     std::vector<Mat3> U(G.size());
@@ -77,6 +77,7 @@ SolveResult transfer(const TetMesh& target, const std::vector<Mat3>& G,
       c.addAnchors(anchors, target.rest());
     r = solve(objective, c, X, opt.solver);
     iterations += r.iterations;
+    cg_iterations += r.cg_iterations;
     seconds += r.total_seconds;
     const bool usable = r.status == Status::Converged || r.status == Status::IterationLimit ||
                         r.status == Status::TimeLimit;
@@ -89,6 +90,7 @@ SolveResult transfer(const TetMesh& target, const std::vector<Mat3>& G,
   if (anchors.empty() && r.status != Status::InvalidInput)
     alignRigidly(r.positions, reference, vertexVolumes(target));
   r.iterations = iterations;
+  r.cg_iterations = cg_iterations;
   r.total_seconds = seconds;
   return r;
 }

@@ -24,8 +24,10 @@ Mat3 partialGradient(const Mat3& G, double t);
 struct TransferOptions {
   Metric metric = Metric::LSD;
   SolverOptions solver;
-  // The gradients are followed from I to G in steps turning no tet by more than this.
-  double max_step_degrees = 30.0;
+  // The gradients are followed from I to G in steps turning no tet by more than this. Each
+  // step costs about a plain edit's iterations: 90 degrees reached every transfer measured
+  // (a 180 degree twist in two steps) at a third of the cost of 30.
+  double max_step_degrees = 90.0;
 };
 
 // The deformed target (#V by 3) from its rest, with target tet e given the gradient G[e] (#T of
