@@ -170,8 +170,11 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
   res.linear_solver = linear->name();
   // A coarse grid makes CG's iterations independent of the mesh size far more than block Jacobi
   // alone; the paper's mode keeps the paper's block-Jacobi preconditioner.
-  if (use_cg && !paper && opt.coarse_grid && !cs->hasLinearRows()) {
-    linear->setCoarseSpace(gridCoarseSpace(start, cs->fixed()));
+  // With linear rows or pins the unknowns are Z's reduced ones, and so is the coarse space.
+  if (use_cg && !paper && opt.coarse_grid) {
+    SparseMatrix P = gridCoarseSpace(start, cs->fixed());
+    if (cs->hasLinearRows()) P = SparseMatrix(cs->basis().transpose() * P);
+    linear->setCoarseSpace(std::move(P));
     res.linear_solver += "+coarse";
   }
   NewtonSystem system(objective, *cs, *linear);
