@@ -5,6 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "tetdeform/constraints.h"
 #include "tetdeform/flip_bound.h"
 
 namespace tetdeform {
@@ -75,21 +76,23 @@ void checkAnchors(const std::vector<int>& anchors, const Points& blend) {
 }
 
 // The solve of one blend; the shared core of interpolate() and morphSequence().
-SolveResult solveBlend(const TetMesh& mesh, std::vector<Term> terms, const Points& blend,
+SolveResult solveBlend(const TetMesh& mesh, std::vector<Term> terms,
+                       const std::vector<Points>& states, const std::vector<double>& weights,
                        const std::vector<int>& anchors, const Points& start,
-                       const InterpolationOptions& opt) {
+                       const InterpolationOptions& opt, bool align) {
   const Objective objective(mesh, std::move(terms), opt.metric);
   Constraints c;
   if (anchors.empty()) {
     c.addCoordinatePins(rigidPins(start));
   } else {
+    const Points blend = blendPositions(states, weights);
     Points targets(anchors.size(), 3);
     for (size_t i = 0; i < anchors.size(); ++i) targets.row(i) = blend.row(anchors[i]);
     c.addHandle(anchors, targets);
   }
   SolveResult r = solve(objective, c, start, opt.solver);
-  if (anchors.empty() && r.status != Status::InvalidInput)
-    alignRigidly(r.positions, blend, vertexVolumes(mesh));
+  if (align && anchors.empty() && r.status != Status::InvalidInput)
+    alignRigidly(r.positions, states, weights, vertexVolumes(mesh));
   return r;
 }
 
@@ -147,25 +150,55 @@ std::vector<CoordinatePin> rigidPins(const Points& X) {
   return {{a, 0}, {a, 1}, {a, 2}, {b, (skip + 1) % 3}, {b, (skip + 2) % 3}, {c, third}};
 }
 
-void alignRigidly(Points& X, const Points& reference, const std::vector<double>& w) {
+namespace {
+
+Vec3 centroid(const Points& Y, const std::vector<double>& w) {
+  Vec3 c = Vec3::Zero();
   double W = 0.0;
-  Vec3 cx = Vec3::Zero(), cr = Vec3::Zero();
-  for (int v = 0; v < X.rows(); ++v) {
-    W += w[v];
-    cx += w[v] * X.row(v).transpose();
-    cr += w[v] * reference.row(v).transpose();
-  }
-  cx /= W;
-  cr /= W;
-  Mat3 H = Mat3::Zero();  // sum w (x - cx)(r - cr)^T
+  for (int v = 0; v < Y.rows(); ++v) c += w[v] * Y.row(v).transpose(), W += w[v];
+  return c / W;
+}
+
+// The rotation R minimising sum_v w_v |R (x_v - cx) - (y_v - cy)|^2 (Kabsch).
+Mat3 bestRotation(const Points& X, const Vec3& cx, const Points& Y, const Vec3& cy,
+                  const std::vector<double>& w) {
+  Mat3 H = Mat3::Zero();  // sum w (x - cx)(y - cy)^T
   for (int v = 0; v < X.rows(); ++v)
-    H += w[v] * (X.row(v).transpose() - cx) * (reference.row(v).transpose() - cr).transpose();
+    H += w[v] * (X.row(v).transpose() - cx) * (Y.row(v).transpose() - cy).transpose();
   Eigen::JacobiSVD<Mat3> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Mat3 D = Mat3::Identity();
   D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1.0 : 1.0;
-  const Mat3 R = svd.matrixV() * D * svd.matrixU().transpose();
-  for (int v = 0; v < X.rows(); ++v)
-    X.row(v) = (R * (X.row(v).transpose() - cx) + cr).transpose();
+  return svd.matrixV() * D * svd.matrixU().transpose();
+}
+
+// X moved by the affine transform M (rows are points).
+Points transformed(const Points& X, const Mat4& M) {
+  return (X * M.topLeftCorner<3, 3>().transpose()).rowwise() +
+         M.topRightCorner<3, 1>().transpose();
+}
+
+}  // namespace
+
+void alignRigidly(Points& X, const std::vector<Points>& states, const std::vector<double>& weights,
+                  const std::vector<double>& w) {
+  const Vec3 cx = centroid(X, w);
+  Vec3 target = Vec3::Zero();
+  Eigen::Vector4d mean = Eigen::Vector4d::Zero(), reference = Eigen::Vector4d::Zero();
+  double sum = 0.0, largest = -1.0;
+  for (size_t k = 0; k < states.size(); ++k) {
+    if (weights[k] <= 0.0) continue;
+    const Vec3 ck = centroid(states[k], w);
+    Eigen::Vector4d q = Eigen::Quaterniond(bestRotation(X, cx, states[k], ck, w)).coeffs();
+    if (weights[k] > largest) largest = weights[k], reference = q;
+    if (q.dot(reference) < 0.0) q = -q;  // the same rotation, on the reference's side
+    mean += weights[k] * q;
+    target += weights[k] * ck;
+    sum += weights[k];
+  }
+  Mat4 M = Mat4::Identity();
+  M.topLeftCorner<3, 3>() = Eigen::Quaterniond(mean.normalized()).toRotationMatrix();
+  M.topRightCorner<3, 1>() = target / sum - M.topLeftCorner<3, 3>() * cx;
+  X = transformed(X, M);
 }
 
 std::vector<double> vertexVolumes(const TetMesh& mesh) {
@@ -179,9 +212,8 @@ SolveResult interpolate(const TetMesh& mesh, const std::vector<Points>& states,
                         const std::vector<double>& weights, const Points& start,
                         const std::vector<int>& anchors, const InterpolationOptions& options) {
   std::vector<Term> terms = interpolationTerms(mesh, states, weights);
-  const Points blend = blendPositions(states, weights);
-  checkAnchors(anchors, blend);
-  return solveBlend(mesh, std::move(terms), blend, anchors, start, options);
+  checkAnchors(anchors, blendPositions(states, weights));
+  return solveBlend(mesh, std::move(terms), states, weights, anchors, start, options, true);
 }
 
 MorphResult morphSequence(const TetMesh& mesh, const std::vector<Points>& states,
@@ -203,60 +235,113 @@ MorphResult morphSequence(const TetMesh& mesh, const std::vector<Points>& states
                                   std::to_string(i) + ")");
   }
   checkAnchors(anchors, states[0]);
+  const std::vector<double> vertex_weights = vertexVolumes(mesh);
+  auto weightsAt = [K](int segment, double t) {
+    std::vector<double> w(K, 0.0);
+    w[segment] = 1.0 - t;
+    w[segment + 1] = t;
+    return w;
+  };
 
   MorphResult out;
   // The last two positions reached and their sample values: the continuation's history.
   std::vector<std::pair<double, Points>> history;
+  auto remember = [&history](double s, const Points& X) {
+    history.emplace_back(s, X);
+    if (history.size() > 2) history.erase(history.begin());
+  };
+  auto solveAt = [&](int segment, double t, double s) {
+    std::vector<double> w = weightsAt(segment, t);
+    std::vector<Term> terms = blendTerms(per_state, w);
+    const Points& X1 = history.back().second;
+    Points start = X1;
+    if (opt.predictor && history.size() == 2) {
+      const auto& [s0, X0] = history.front();
+      const Points D = (s - history.back().first) / (history.back().first - s0) * (X1 - X0);
+      const double alpha =
+          std::min(1.0, opt.solver.flip_safety *
+                            flipBound(X1, D, mesh.tets(), 1.0 / opt.solver.flip_safety));
+      const Points guess = X1 + alpha * D;
+      const Objective objective(mesh, terms, opt.metric);
+      if (objective.energy(guess) < objective.energy(X1)) start = guess;
+    }
+    return solveBlend(mesh, std::move(terms), states, w, anchors, start, opt, false);
+  };
+  // Unanchored samples of the open segment are solved in the gauge the pins carry along from
+  // its start state; closing the segment solves its end (t = 1) in that gauge too, and moves
+  // each sample by its share t of the rigid motion G that takes that end onto the end state
+  // (slerp about the end's centroid): no pops, no drift, the state itself at t = 1.
+  int open = -1;
+  std::vector<std::pair<size_t, double>> pending;  // (index in out, t) of the open segment
+  auto close = [&](bool solve_end) {
+    if (open < 0 || pending.empty() || !anchors.empty() || !solve_end) {
+      pending.clear();
+      return;
+    }
+    const SolveResult end = solveAt(open, 1.0, open + 1.0);
+    if (usable(end)) {
+      const Vec3 c = centroid(end.positions, vertex_weights);
+      const Vec3 c1 = centroid(states[open + 1], vertex_weights);
+      Mat4 G = Mat4::Identity();
+      G.topLeftCorner<3, 3>() = bestRotation(end.positions, c, states[open + 1], c1, vertex_weights);
+      G.topRightCorner<3, 1>() = c1 - G.topLeftCorner<3, 3>() * c;
+      for (const auto& [j, t] : pending)
+        out.positions[j] = transformed(out.positions[j],
+                                       interpolateTransform(Mat4::Identity(), G, t, c));
+      out.samples.back().total_seconds += end.total_seconds;
+      history = {{open + pending.back().second, out.positions[pending.back().first]}};
+    }
+    pending.clear();
+  };
+
   const int n = static_cast<int>(samples.size());
+  bool finished = true;
   for (int i = 0; i < n; ++i) {
     const double s = samples[i];
-    SolveResult r;
     const int segment = std::min(static_cast<int>(std::floor(s)), K - 2);
     const double t = s - segment;
+    SolveResult r;
     if (t == 0.0 || t == 1.0) {  // a state itself, exactly
-      r.positions = states[segment + static_cast<int>(t)];
+      const int k = segment + static_cast<int>(t);
+      if (open == k - 1) close(true);
+      r.positions = states[k];
       r.status = Status::Converged;
       r.reach_iterations = 1;
+      remember(s, states[k]);
+      open = k;
     } else {
-      std::vector<double> w(K, 0.0);
-      w[segment] = 1.0 - t;
-      w[segment + 1] = t;
-      if (history.empty()) history.emplace_back(segment, states[segment]);
-      const Points& X1 = history.back().second;
-      Points start = X1;
-      std::vector<Term> terms = blendTerms(per_state, w);
-      if (opt.predictor && history.size() == 2) {
-        const auto& [s0, X0] = history.front();
-        const double s1 = history.back().first;
-        const Points D = (s - s1) / (s1 - s0) * (X1 - X0);
-        const double alpha =
-            std::min(1.0, opt.solver.flip_safety *
-                              flipBound(X1, D, mesh.tets(), 1.0 / opt.solver.flip_safety));
-        const Points guess = X1 + alpha * D;
-        const Objective objective(mesh, terms, opt.metric);
-        if (objective.energy(guess) < objective.energy(X1)) start = guess;
+      if (open != segment) {
+        close(true);
+        if (history.empty() || history.back().first != segment) remember(segment, states[segment]);
+        open = segment;
       }
-      r = solveBlend(mesh, std::move(terms), blendPositions(states, w), anchors, start, opt);
+      r = solveAt(segment, t, s);
+      if (usable(r)) {
+        pending.emplace_back(out.positions.size(), t);
+        remember(s, r.positions);
+      }
     }
     if (!usable(r)) {
       out.status = r.status == Status::Cancelled ? Status::Cancelled : Status::Unreachable;
       out.message = "sample " + std::to_string(i) + " (s = " + std::to_string(s) +
                     ") was not reached flip-free: " + statusName(r.status) +
                     (r.message.empty() ? "" : ", " + r.message);
+      finished = false;
       break;
     }
-    history.emplace_back(s, r.positions);
-    if (history.size() > 2) history.erase(history.begin());
     out.positions.push_back(r.positions);
     out.samples.push_back(std::move(r));
     if ((progress && !progress(i + 1, n)) || (opt.solver.cancel && opt.solver.cancel->load())) {
       if (i + 1 < n) {
         out.status = Status::Cancelled;
         out.message = "cancelled after sample " + std::to_string(i);
+        finished = false;
       }
       break;
     }
   }
+  // A sequence cut short keeps its open segment in the gauge of the segment's start state.
+  close(finished);
   out.total_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;

@@ -8,8 +8,9 @@
 //
 // Rigid motions: without anchors the energy is invariant to them. Each solve then pins a 3-2-1
 // set of coordinates of its start (an exact elimination, not a regularised solve) and the
-// result is moved rigidly onto the weighted blend sum_k w_k M_k (volume-weighted centroid and
-// best-fit rotation), so a sequence neither drifts nor pops. With anchors, the anchored
+// result is moved rigidly onto the states: centroid to the blend of their centroids, rotation
+// the weighted mean of its best-fit rotations onto each state (see alignRigidly), so a sequence
+// neither drifts nor pops, and ends on the states exactly. With anchors, the anchored
 // vertices go to the blend of their positions in the states and must hold the rigid motion
 // (at least three non-collinear vertices).
 #pragma once
@@ -28,8 +29,7 @@ namespace tetdeform {
 std::vector<Term> interpolationTerms(const TetMesh& mesh, const std::vector<Points>& states,
                                      const std::vector<double>& weights);
 
-// sum_k w_k states[k] / sum_k w_k (#V by 3): where anchors go and what an unanchored blend is
-// aligned to.
+// sum_k w_k states[k] / sum_k w_k (#V by 3): where anchors go.
 Points blendPositions(const std::vector<Points>& states, const std::vector<double>& weights);
 
 // A 3-2-1 set of six coordinates of X (#V by 3) that removes its rigid motions: the vertex
@@ -37,9 +37,13 @@ Points blendPositions(const std::vector<Points>& states, const std::vector<doubl
 // axes chosen for the best-conditioned elimination of the three rotations.
 std::vector<CoordinatePin> rigidPins(const Points& X);
 
-// Moves X (#V by 3) by the rigid motion that best fits it to reference (#V by 3), weighting
-// vertex v by vertex_weights[v] (Kabsch).
-void alignRigidly(Points& X, const Points& reference, const std::vector<double>& vertex_weights);
+// Moves X (#V by 3) rigidly onto the blend of states (each #V by 3) with weights: the centroid
+// to the blend of the states' centroids, the rotation to the weighted quaternion mean of the
+// best-fit rotations onto each state (Kabsch, vertex v weighted by vertex_weights[v]). Each
+// best fit is well posed where the linear blend of the states is not (it collapses between
+// states turned far apart), and with one weight 1 it is the plain best fit onto that state.
+void alignRigidly(Points& X, const std::vector<Points>& states, const std::vector<double>& weights,
+                  const std::vector<double>& vertex_weights);
 
 // Each vertex's share of the rest volume (a quarter of each of its tets), #V values.
 std::vector<double> vertexVolumes(const TetMesh& mesh);
@@ -52,7 +56,7 @@ struct InterpolationOptions {
 };
 
 // One K-way blend from start (#V by 3, flip-free), anchors held at the blend of their state
-// positions. Throws std::invalid_argument on bad input (see interpolationTerms, anchors).
+// positions (none: aligned rigidly onto the states). Throws std::invalid_argument on bad input (see interpolationTerms, anchors).
 SolveResult interpolate(const TetMesh& mesh, const std::vector<Points>& states,
                         const std::vector<double>& weights, const Points& start,
                         const std::vector<int>& anchors, const InterpolationOptions& options = {});
