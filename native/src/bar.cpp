@@ -65,4 +65,26 @@ std::vector<int> verticesWhere(const TetMesh& mesh, int axis, double value, doub
   return out;
 }
 
+std::vector<int> boxSurfaceVertices(const TetMesh& mesh, double tol) {
+  const Vec3 lo = mesh.rest().colwise().minCoeff(), hi = mesh.rest().colwise().maxCoeff();
+  std::vector<int> out;
+  for (int i = 0; i < mesh.numVertices(); ++i) {
+    const Vec3 x = mesh.rest().row(i).transpose();
+    if (((x - lo).cwiseAbs().minCoeff() <= tol) || ((hi - x).cwiseAbs().minCoeff() <= tol))
+      out.push_back(i);
+  }
+  return out;
+}
+
+Points twistAboutVertical(const Points& X, double degrees, double length, double cx, double cy) {
+  Points Y = X;
+  for (int i = 0; i < X.rows(); ++i) {
+    const double a = degrees * M_PI / 180.0 * X(i, 2) / length;
+    const double x = X(i, 0) - cx, y = X(i, 1) - cy;
+    Y(i, 0) = cx + std::cos(a) * x - std::sin(a) * y;
+    Y(i, 1) = cy + std::sin(a) * x + std::cos(a) * y;
+  }
+  return Y;
+}
+
 }  // namespace tetdeform

@@ -14,4 +14,12 @@ TetMesh makeBarWithTets(int tets, int tets_per_cell = 6);
 // Vertices of mesh with coordinate `axis` within tol of value.
 std::vector<int> verticesWhere(const TetMesh& mesh, int axis, double value, double tol = 1e-9);
 
+// Vertices of mesh on its bounding box (the surface of a bar), in index order.
+std::vector<int> boxSurfaceVertices(const TetMesh& mesh, double tol = 1e-9);
+
+// X (#N by 3) twisted about the vertical line through (cx, cy): a point at height z turns by
+// degrees * z / length (what Blender's Simple Deform twist does to a bar).
+Points twistAboutVertical(const Points& X, double degrees, double length, double cx = 0.5,
+                          double cy = 0.5);
+
 }  // namespace tetdeform
