@@ -1,0 +1,136 @@
+// The untangler (Garanzha et al. 2021): derivatives against finite differences, mesh binds of a
+// bar to a 360 degree twisted surface, a target with no flip-free interior, and a cage fit.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "test_util.h"
+#include "tetdeform/bar.h"
+#include "tetdeform/compatible.h"
+#include "tetdeform/embedding.h"
+#include "tetdeform/metrics.h"
+
+using namespace tetdeform;
+
+namespace {
+
+Points surfaceTargets(const TetMesh& bar, const std::vector<int>& surface) {
+  Points targets(surface.size(), 3);
+  for (size_t i = 0; i < surface.size(); ++i) targets.row(i) = bar.rest().row(surface[i]);
+  return targets;
+}
+
+}  // namespace
+
+TEST(Untangle, RegularizedDeterminantIsChi) {
+  for (double D : {-3.0, -1e-3, 0.0, 0.5, 2.0})
+    for (double eps : {1e-4, 0.1, 1.0})
+      EXPECT_NEAR(regularizedDeterminant(D, eps), 0.5 * (D + std::sqrt(eps * eps + D * D)),
+                  1e-12 * (1 + std::abs(D)));
+  EXPECT_GT(regularizedDeterminant(-1e6, 1e-3), 0.0);  // no cancellation to zero
+}
+
+TEST(Untangle, EnergyGradientMatchesFiniteDifferences) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (Metric m : {Metric::LSD, Metric::IMR})
+    for (double eps : {1e-2, 0.3})
+      for (int trial = 0; trial < 8; ++trial) {
+        Mat3 J = test::randomJ(rng);
+        if (trial % 2) J.col(0) = -J.col(0);  // inverted
+        Mat3 P;
+        regularizedEnergy(m, J, eps, &P);
+        const double h = 1e-6;
+        for (int i = 0; i < 9; ++i) {
+          Mat3 Jp = J, Jm = J;
+          Jp.data()[i] += h;
+          Jm.data()[i] -= h;
+          const double fd =
+              (regularizedEnergy(m, Jp, eps) - regularizedEnergy(m, Jm, eps)) / (2 * h);
+          EXPECT_NEAR(P.data()[i], fd, 1e-5 * (1 + std::abs(fd))) << metricName(m) << " " << i;
+        }
+      }
+  EXPECT_THROW(regularizedEnergy(Metric::ARAP, Mat3::Identity(), 1.0), std::invalid_argument);
+}
+
+TEST(Untangle, ProblemGradientMatchesFiniteDifferences) {
+  // A tangled bar with fixed vertices and a data term on embedded points.
+  const TetMesh bar = makeBar(2, 2, 3, 1.0, 1.0, 1.5, 6);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  Points X = bar.rest();
+  for (int v = 0; v < X.rows(); ++v)
+    for (int c = 0; c < 3; ++c) X(v, c) += u(rng);
+  UntangleProblem p;
+  p.mesh = &bar;
+  p.fixed.assign(bar.numVertices(), 0);
+  p.fixed[0] = p.fixed[5] = 1;
+  MeshPoint q;
+  q.vertex = {1, 2, 3, 4};
+  q.weight = {0.1, 0.2, 0.3, 0.4};
+  p.points = {q, MeshPoint::atVertex(7)};
+  p.targets = Points::Constant(2, 3, 0.2);
+  p.data_weight = 10.0;
+  for (double eps : {1e-2, 1.0}) {
+    Points G;
+    p.energy(X, eps, &G);
+    const double h = 1e-6;
+    for (int v = 0; v < X.rows(); ++v)
+      for (int c = 0; c < 3; ++c) {
+        Points Xp = X, Xm = X;
+        Xp(v, c) += h;
+        Xm(v, c) -= h;
+        const double fd = p.fixed[v] ? 0.0 : (p.energy(Xp, eps) - p.energy(Xm, eps)) / (2 * h);
+        EXPECT_NEAR(G(v, c), fd, 1e-5 * (1 + std::abs(fd))) << v << " " << c;
+      }
+  }
+}
+
+TEST(Untangle, MeshBindToATwist360IsFlipFreeWithTheSurfaceExact) {
+  // Straight-line handle continuation cannot reach a full turn: the surface is put there at
+  // once and the interior untangled from its rest positions.
+  const TetMesh bar = makeBar(4, 4, 16, 1.0, 1.0, 4.0, 6);
+  const std::vector<int> surface = boxSurfaceVertices(bar);
+  const Points targets = twistAboutVertical(surfaceTargets(bar, surface), 360, 4.0);
+  const CompatibleResult r = compatibleState(bar, surface, targets);
+  ASSERT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(computeMetrics(bar, r.positions, Metric::LSD).inverted, 0);
+  EXPECT_GT(r.min_det, 0.0);
+  for (size_t i = 0; i < surface.size(); ++i)
+    EXPECT_EQ((r.positions.row(surface[i]) - targets.row(i)).norm(), 0.0);
+  std::printf("mesh bind twist 360: %d iterations, %.3f s, min det %.3f\n", r.iterations,
+              r.seconds, r.min_det);
+}
+
+TEST(Untangle, MirroredTargetHasNoFlipFreeInteriorAndSaysWhere) {
+  // A mirror image turns every tet inside out: no interior placement can fix it.
+  const TetMesh bar = makeBar(2, 2, 4, 1.0, 1.0, 2.0, 6);
+  const std::vector<int> surface = boxSurfaceVertices(bar);
+  Points targets = surfaceTargets(bar, surface);
+  targets.col(0) = -targets.col(0);
+  CompatibleOptions opt;
+  opt.untangle.max_outer = 10;
+  const CompatibleResult r = compatibleState(bar, surface, targets, opt);
+  EXPECT_FALSE(r.ok);
+  EXPECT_FALSE(r.inverted.empty());
+  EXPECT_NE(r.message.find("stay inverted"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("tet "), std::string::npos);
+}
+
+TEST(Untangle, CageFitIsFlipFreeWithASmallResidual) {
+  // A coarse cage around a dense bar, fitted to the dense bar twisted by 180 degrees.
+  const TetMesh cage = makeBar(2, 2, 8, 1.0, 1.0, 4.0, 6);
+  const TetMesh dense = makeBar(4, 4, 16, 1.0, 1.0, 4.0, 6);
+  const Embedding e = embed(cage.rest(), cage.tets(), dense.rest());
+  std::vector<int> all(dense.numVertices());
+  for (int i = 0; i < dense.numVertices(); ++i) all[i] = i;
+  const Points targets = twistAboutVertical(dense.rest(), 180, 4.0);
+  const CompatibleResult r = fitCage(cage, embeddedPoints(e, all), targets);
+  ASSERT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(computeMetrics(cage, r.positions, Metric::LSD).inverted, 0);
+  ASSERT_EQ(r.residual.rows(), dense.numVertices());
+  EXPECT_LT((r.residual - (targets - applyEmbedding(e, r.positions))).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT(r.max_residual, 0.15);  // a 2 x 2 cage cannot follow the twist exactly
+  std::printf("cage fit twist 180: max residual %.4f, %d iterations, %.3f s\n", r.max_residual,
+              r.iterations, r.seconds);
+}
