@@ -72,7 +72,8 @@ ConstraintSystem::ConstraintSystem(const Constraints& c, const Points& rest, con
     fixed_[v] = 1;
     fixed_point_[v] = static_cast<int>(i);
   }
-  std::vector<char> pinned(3 * nv, 0);  // coordinates held at their start values
+  std::vector<char>& pinned = pinned_;
+  pinned.assign(3 * nv, 0);
   for (const CoordinatePin& pin : c.pins) {
     if (pin.vertex >= nv)
       throw std::invalid_argument("coordinate pin names vertex " + std::to_string(pin.vertex) +
@@ -82,7 +83,7 @@ ConstraintSystem::ConstraintSystem(const Constraints& c, const Points& rest, con
                                   " is both pinned and constrained");
     pinned[3 * pin.vertex + pin.axis] = 1;
   }
-  if (rows_.empty() && c.pins.empty()) return;
+  if (rows_.empty()) return;  // pins alone are masked in the assembled system (solver.cpp)
   reduced_ = true;
 
   // Linear rows act on the vertices K they name that are not fixed outright.

@@ -20,8 +20,11 @@ class ConstraintSystem {
   const std::vector<char>& fixed() const { return fixed_; }
   // Fixes vertices that no term touches (their Hessian rows would be empty).
   void fixUnused(const std::vector<char>& used);
-  // Linear rows or coordinate pins: the unknowns are then reduced through basis().
+  // Linear rows: the unknowns are then reduced through basis() (which leaves out pinned
+  // coordinates too).
   bool hasLinearRows() const { return reduced_; }
+  // 3 #V flags: coordinates pinned at their start values (CoordinatePin).
+  const std::vector<char>& pinned() const { return pinned_; }
   // Largest rotation angle of the transform groups (radians), to bound continuation steps.
   double maxRotation() const { return max_rotation_; }
 
@@ -52,6 +55,7 @@ class ConstraintSystem {
   SparseMatrix Z_;
   double max_rotation_ = 0.0;
   bool reduced_ = false;
+  std::vector<char> pinned_;
 };
 
 }  // namespace tetdeform

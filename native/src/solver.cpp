@@ -74,17 +74,31 @@ std::string checkStart(const Objective& obj, const Points& start) {
 class NewtonSystem {
  public:
   NewtonSystem(const Objective& obj, const ConstraintSystem& cs, LinearSolverBase& linear)
-      : cs_(cs), linear_(linear), assembler_(obj, cs.fixed(), linear.needsFull()) {}
+      : cs_(cs), linear_(linear), assembler_(obj, cs.fixed(), linear.needsFull()) {
+    if (cs.hasLinearRows()) return;  // Z leaves pinned coordinates out
+    for (size_t i = 0; i < cs.pinned().size(); ++i)
+      if (cs.pinned()[i] && !cs.fixed()[i / 3]) pinned_.push_back(static_cast<int>(i));
+    if (pinned_.empty()) return;
+    std::vector<char> pin(cs.pinned().size(), 0);
+    for (int i : pinned_) pin[i] = 1;
+    const SparseMatrix& H = assembler_.hessian();  // the pattern, fixed from here on
+    for (int c = 0; c < H.outerSize(); ++c)
+      for (int k = H.outerIndexPtr()[c]; k < H.outerIndexPtr()[c + 1]; ++k) {
+        const int r = H.innerIndexPtr()[k];
+        if (r == c && pin[c]) pinned_diagonal_.push_back(k);
+        else if (pin[r] || pin[c]) pinned_offsets_.push_back(k);
+      }
+  }
 
   // Energy, gradient g (fixed rows zero) and Hessian at X; hdx = H * dx for the predictor.
   // Once the handles are in place dx is zero: then H dx is too, and is not computed per tet.
   double evaluate(const Points& X, HessianKind kind, const Eigen::VectorXd& dx, Eigen::VectorXd& g,
                   Eigen::VectorXd& hdx) {
-    if (dx.isZero(0.0)) {
-      hdx.setZero(dx.size());
-      return assembler_.evaluate(X, &g, kind);
-    }
-    return assembler_.evaluate(X, &g, kind, &dx, &hdx);
+    const double E = dx.isZero(0.0) ? assembler_.evaluate(X, &g, kind)
+                                     : assembler_.evaluate(X, &g, kind, &dx, &hdx);
+    if (dx.isZero(0.0)) hdx.setZero(dx.size());
+    for (int i : pinned_) g(i) = 0.0;  // the solver never moves a pinned coordinate
+    return E;
   }
 
   // Direction d (3 #V) with d = dx + Z y and Z^T H Z y = -Z^T (g + H dx).
@@ -93,7 +107,14 @@ class NewtonSystem {
     if (!cs_.hasLinearRows()) {
       Eigen::VectorXd rhs = rhs_full;
       zeroFixed(rhs);
-      return linear_.solve(H, rhs, d, definite_only);
+      if (pinned_.empty()) return linear_.solve(H, rhs, d, definite_only);
+      // Pinned coordinates get identity rows and columns, like fixed vertices: the system
+      // keeps its 3x3 blocks (and the coarse grid applies) instead of going through Z.
+      masked_ = H;
+      for (int k : pinned_offsets_) masked_.valuePtr()[k] = 0.0;
+      for (int k : pinned_diagonal_) masked_.valuePtr()[k] = 1.0;
+      for (int i : pinned_) rhs(i) = 0.0;
+      return linear_.solve(masked_, rhs, d, definite_only);
     }
     const SparseMatrix& Z = cs_.basis();
     SparseMatrix full;
@@ -130,6 +151,9 @@ class NewtonSystem {
   const ConstraintSystem& cs_;
   LinearSolverBase& linear_;
   Assembler assembler_;
+  std::vector<int> pinned_;  // pinned coordinates (3 v + axis) of free vertices, without Z
+  std::vector<int> pinned_offsets_, pinned_diagonal_;  // their entries in the Hessian's values
+  SparseMatrix masked_;
 };
 
 }  // namespace
