@@ -22,6 +22,13 @@ for tets in "${sizes[@]}"; do
   "$core" edit "$tets" paper "$repeats" 600 "$out"
 done
 
+# The morph (Eq. 6) of the ~10k-tet bar and its 360 degree twist, 20 samples, median of 3:
+# unanchored (the default) and with the bottom anchored.
+apps=build/native/tetdeform_bench_apps
+"$apps" morph 10000 360 20 3 0 1 bench/results/apps.jsonl
+"$apps" morph 10000 360 20 3 1 1 bench/results/apps.jsonl
+"$apps" morph 10000 360 20 3 0 0 bench/results/apps.jsonl  # without the predictor
+
 if [ -x build/native/tetdeform_bench_meshing ]; then
   build/native/tetdeform_bench_meshing bench/results/meshing.jsonl
 fi

@@ -7,12 +7,14 @@
 // the flip bound), so every sample stays flip-free and many turns come out right.
 //
 // Rigid motions: without anchors the energy is invariant to them. Each solve then pins a 3-2-1
-// set of coordinates of its start (an exact elimination, not a regularised solve) and the
-// result is moved rigidly onto the states: centroid to the blend of their centroids, rotation
-// the weighted mean of its best-fit rotations onto each state (see alignRigidly), so a sequence
-// neither drifts nor pops, and ends on the states exactly. With anchors, the anchored
-// vertices go to the blend of their positions in the states and must hold the rigid motion
-// (at least three non-collinear vertices).
+// set of coordinates of its start (an exact elimination, not a regularised solve). One blend
+// (interpolate) is then moved rigidly onto the states (see alignRigidly). A sequence keeps the
+// gauge the pins carry by continuity through each segment, solves the segment's end in it, and
+// moves every sample by its share t of the rigid motion from that end onto the end state: no
+// drift, no pops (a best fit against the states is ill posed once they differ by a full turn),
+// and the states exactly at integer samples. With anchors, the anchored vertices go to the blend
+// of their positions in the states and must hold the rigid motion (at least three
+// non-collinear vertices).
 #pragma once
 #include <functional>
 #include <string>
