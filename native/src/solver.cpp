@@ -114,7 +114,9 @@ class NewtonSystem {
       for (int k : pinned_offsets_) masked_.valuePtr()[k] = 0.0;
       for (int k : pinned_diagonal_) masked_.valuePtr()[k] = 1.0;
       for (int i : pinned_) rhs(i) = 0.0;
-      return linear_.solve(masked_, rhs, d, definite_only);
+      const bool ok = linear_.solve(masked_, rhs, d, definite_only);
+      for (int i : pinned_) d(i) = 0.0;  // exactly, whatever the solver's tolerance
+      return ok;
     }
     const SparseMatrix& Z = cs_.basis();
     SparseMatrix full;
@@ -198,6 +200,8 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
   if (use_cg && !paper && opt.coarse_grid) {
     SparseMatrix P = gridCoarseSpace(start, cs->fixed());
     if (cs->hasLinearRows()) P = SparseMatrix(cs->basis().transpose() * P);
+    else  // pinned coordinates are fixed unknowns, like fixed vertices' rows
+      P.prune([&](int row, int, double) { return !cs->pinned()[row]; });
     linear->setCoarseSpace(std::move(P));
     res.linear_solver += "+coarse";
   }
