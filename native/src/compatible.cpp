@@ -1,6 +1,8 @@
 #include "tetdeform/compatible.h"
 
+#include <algorithm>
 #include <chrono>
+#include <limits>
 #include <stdexcept>
 
 namespace tetdeform {
