@@ -88,7 +88,7 @@ SolveResult transfer(const TetMesh& target, const std::vector<Mat3>& G,
     X = r.positions;
   }
   if (anchors.empty() && r.status != Status::InvalidInput)
-    alignRigidly(r.positions, reference, vertexVolumes(target));
+    alignRigidly(r.positions, {reference}, {1.0}, vertexVolumes(target));
   r.iterations = iterations;
   r.cg_iterations = cg_iterations;
   r.total_seconds = seconds;

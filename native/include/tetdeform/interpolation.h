@@ -7,11 +7,14 @@
 // the flip bound), so every sample stays flip-free and many turns come out right.
 //
 // Rigid motions: without anchors the energy is invariant to them. Each solve then pins a 3-2-1
-// set of coordinates of its start (an exact elimination, not a regularised solve) and the
-// result is moved rigidly onto the weighted blend sum_k w_k M_k (volume-weighted centroid and
-// best-fit rotation), so a sequence neither drifts nor pops. With anchors, the anchored
-// vertices go to the blend of their positions in the states and must hold the rigid motion
-// (at least three non-collinear vertices).
+// set of coordinates of its start (an exact elimination, not a regularised solve). One blend
+// (interpolate) is then moved rigidly onto the states (see alignRigidly). A sequence keeps the
+// gauge the pins carry by continuity through each segment, solves the segment's end in it, and
+// moves every sample by its share t of the rigid motion from that end onto the end state: no
+// drift, no pops (a best fit against the states is ill posed once they differ by a full turn),
+// and the states exactly at integer samples. With anchors, the anchored vertices go to the blend
+// of their positions in the states and must hold the rigid motion (at least three
+// non-collinear vertices).
 #pragma once
 #include <functional>
 #include <string>
@@ -28,8 +31,7 @@ namespace tetdeform {
 std::vector<Term> interpolationTerms(const TetMesh& mesh, const std::vector<Points>& states,
                                      const std::vector<double>& weights);
 
-// sum_k w_k states[k] / sum_k w_k (#V by 3): where anchors go and what an unanchored blend is
-// aligned to.
+// sum_k w_k states[k] / sum_k w_k (#V by 3): where anchors go.
 Points blendPositions(const std::vector<Points>& states, const std::vector<double>& weights);
 
 // A 3-2-1 set of six coordinates of X (#V by 3) that removes its rigid motions: the vertex
@@ -37,12 +39,17 @@ Points blendPositions(const std::vector<Points>& states, const std::vector<doubl
 // axes chosen for the best-conditioned elimination of the three rotations.
 std::vector<CoordinatePin> rigidPins(const Points& X);
 
+// Moves X (#V by 3) rigidly onto the blend of states (each #V by 3) with weights: the centroid
+// to the blend of the states' centroids, the rotation to the weighted quaternion mean of the
+// best-fit rotations onto each state (Kabsch, vertex v weighted by vertex_weights[v]). Each
+// best fit is well posed where the linear blend of the states is not (it collapses between
+// states turned far apart), and with one weight 1 it is the plain best fit onto that state.
+void alignRigidly(Points& X, const std::vector<Points>& states, const std::vector<double>& weights,
+                  const std::vector<double>& vertex_weights);
+
 // The rigid motion (4x4) that best fits X (#V by 3) onto reference (#V by 3), weighting vertex
 // v by vertex_weights[v] (Kabsch).
 Mat4 rigidFit(const Points& X, const Points& reference, const std::vector<double>& vertex_weights);
-
-// Moves X by rigidFit(X, reference, vertex_weights).
-void alignRigidly(Points& X, const Points& reference, const std::vector<double>& vertex_weights);
 
 // Each vertex's share of the rest volume (a quarter of each of its tets), #V values.
 std::vector<double> vertexVolumes(const TetMesh& mesh);
@@ -55,7 +62,7 @@ struct InterpolationOptions {
 };
 
 // One K-way blend from start (#V by 3, flip-free), anchors held at the blend of their state
-// positions. Throws std::invalid_argument on bad input (see interpolationTerms, anchors).
+// positions (none: aligned rigidly onto the states). Throws std::invalid_argument on bad input (see interpolationTerms, anchors).
 SolveResult interpolate(const TetMesh& mesh, const std::vector<Points>& states,
                         const std::vector<double>& weights, const Points& start,
                         const std::vector<int>& anchors, const InterpolationOptions& options = {});
