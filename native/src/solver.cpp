@@ -9,6 +9,7 @@
 #include "assembly.h"
 #include "constraint_system.h"
 #include "linear_solver.h"
+#include "parallel.h"
 #include "tetdeform/flip_bound.h"
 #include "tetdeform/metrics.h"
 
@@ -55,6 +56,17 @@ Points asPoints(const Eigen::VectorXd& d) {
   return Eigen::Map<const Points>(d.data(), d.size() / 3, 3);
 }
 
+// Tets of X that are inverted or flat: det J <= kDetEpsilon, where barrier metrics are +inf.
+int flatTets(const TetMesh& mesh, const Points& X) {
+  int flat = 0;
+  const int nt = mesh.numTets();
+#pragma omp parallel for reduction(+ : flat) schedule(static) if (nt >= kParallelMinimum)
+  for (int t = 0; t < nt; ++t)
+    flat += !(edgeMatrix(X, mesh.tets(), t).determinant() * mesh.restInverse(t).determinant() >
+              kDetEpsilon);
+  return flat;
+}
+
 // Checks the start and reports the first problem, or "" when it is usable.
 std::string checkStart(const Objective& obj, const Points& start) {
   const TetMesh& mesh = obj.mesh();
@@ -62,10 +74,8 @@ std::string checkStart(const Objective& obj, const Points& start) {
     return "start has " + std::to_string(start.rows()) + " vertices, the mesh " +
            std::to_string(mesh.numVertices());
   if (!start.allFinite()) return "start positions are not all finite";
-  int inverted = 0;
-  for (int t = 0; t < mesh.numTets(); ++t)
-    if (!(edgeMatrix(start, mesh.tets(), t).determinant() > 0.0)) ++inverted;
-  if (inverted) return "start has " + std::to_string(inverted) + " inverted or flat tets";
+  if (const int flat = flatTets(mesh, start))
+    return "start has " + std::to_string(flat) + " inverted or flat tets";
   if (!std::isfinite(obj.energy(start))) return "start energy is infinite";
   return "";
 }
@@ -244,15 +254,21 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
     // The paper's safeguard: fall back to steepest descent when d is not a descent direction.
     if (reached && g.dot(d) > -1e-12 * d.squaredNorm()) d = -g;
 
+    // Projected Newton keeps every metric flip-free: the step is cut at the flip bound, and a
+    // trial with a flat or inverted tet is infeasible even where the metric is finite (ARAP,
+    // stretch). The paper's mode relies on the barrier alone.
     double alpha = 1.0;
-    if (barrier && !paper)
+    if (!paper)
       alpha = std::min(
           1.0, opt.flip_safety * flipBound(X, asPoints(d), mesh.tets(), 1.0 / opt.flip_safety));
     double E_new = std::numeric_limits<double>::infinity();
     const double slope = g.dot(d);
     int backtracks = 0;
     for (; backtracks < 60; ++backtracks, alpha *= opt.backtrack) {
-      E_new = objective.energy(step(X, d, alpha));
+      const Points Y = step(X, d, alpha);
+      E_new = objective.energy(Y);
+      if (!paper && !barrier && std::isfinite(E_new) && flatTets(mesh, Y) > 0)
+        E_new = std::numeric_limits<double>::infinity();
       // While reaching, the handles move and the energy may rise: only finiteness is asked.
       if (std::isfinite(E_new) && (!reached || E_new <= E + opt.armijo * alpha * slope)) break;
     }

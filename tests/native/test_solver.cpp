@@ -98,12 +98,32 @@ TEST(Solver, ImrAndArapEditsForComparison) {
       const Outcome o = runEdit(m, edit.transform);
       EXPECT_NE(o.result.status, Status::InvalidInput);
       EXPECT_LE(o.result.handle_error, 1e-6 * 4.0);
-      if (m == Metric::IMR) EXPECT_EQ(o.metrics.inverted, 0);  // barrier metric
+      EXPECT_EQ(o.metrics.inverted, 0);  // the line search keeps ARAP flip-free too
       expectMonotoneOnceReached(o.result);
       std::printf("%-4s %-9s status %s volume %.4f stretch %.4f inverted %d\n", metricName(m),
                   edit.name.c_str(), statusName(o.result.status), o.metrics.volume_ratio,
                   o.metrics.stretch, o.metrics.inverted);
     }
+  }
+}
+
+TEST(Solver, MetricsWithoutBarrierStayFlipFree) {
+  // Issue 11, item 2: ARAP is finite at inverted tets, so a line search that only asks for a
+  // finite energy walked into them. The top turned 30 degrees about the bar's axis and pushed
+  // down to half the length inverted 9 tets (min det J -0.27) before the flip bound and the
+  // det J > 0 test were applied to every metric.
+  const Vec3 top(0.5, 0.5, 4.0);
+  Mat4 squash_twist = test::rotationAbout(top, Vec3::UnitZ(), M_PI / 6);
+  squash_twist(2, 3) -= 2.0;
+  for (Metric m : {Metric::ARAP, Metric::STRETCH}) {
+    SCOPED_TRACE(metricName(m));
+    const Outcome o = runEdit(m, squash_twist);
+    EXPECT_NE(o.result.status, Status::InvalidInput) << o.result.message;
+    EXPECT_EQ(o.metrics.inverted, 0);
+    EXPECT_GT(o.metrics.min_det, 0.0);
+    EXPECT_LE(o.result.handle_error, 1e-6 * 4.0) << statusName(o.result.status);
+    std::printf("%-7s squash+twist30 status %s iterations %d min det %.3f\n", metricName(m),
+                statusName(o.result.status), o.result.iterations, o.metrics.min_det);
   }
 }
 

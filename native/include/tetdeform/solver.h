@@ -55,8 +55,8 @@ struct SolverOptions {
 };
 
 struct SolveResult {
-  Points positions;  // #V by 3: the last iterate (flip-free for barrier metrics); the start for
-                     // InvalidInput Converged/IterationLimit/TimeLimit
+  Points positions;  // #V by 3: the last iterate (flip-free for every metric in projected
+                     // Newton, for barrier metrics in paper mode); the start for InvalidInput
   Status status = Status::InvalidInput;
   std::string message;
   int iterations = 0;
