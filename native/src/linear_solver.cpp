@@ -93,6 +93,12 @@ class SerialBlas {
 
 class Cholesky : public LinearSolverBase {
  public:
+#ifdef TETDEFORM_HAVE_CHOLMOD
+  // An indefinite matrix is an expected outcome here (the exact Hessian is tried first, a shift
+  // follows), and CHOLMOD prints "matrix not positive definite" on stdout at each one at any
+  // print level above 0. info() reports every failure, so nothing is printed.
+  Cholesky() { llt_.cholmod().print = 0; }
+#endif
   bool solve(const SparseMatrix& A, const Eigen::VectorXd& b, Eigen::VectorXd& x,
              bool definite_only) override {
     if (!factor(A, definite_only)) return false;
