@@ -1,5 +1,8 @@
 #include "constraint_system.h"
 
+#include "meshing/union_find.h"
+
+#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 #include <cmath>
 #include <stdexcept>
@@ -85,34 +88,79 @@ ConstraintSystem::ConstraintSystem(const Constraints& c, const Points& rest, con
       }
     }
   const int nk = static_cast<int>(k_vertices_.size()), m = static_cast<int>(rows_.size());
-  Eigen::MatrixXd C = Eigen::MatrixXd::Zero(m, nk);
-  for (int i = 0; i < m; ++i)
+  std::vector<Eigen::Triplet<double>> entries;
+  meshing::UnionFind linked(nk);
+  for (int i = 0; i < m; ++i) {
+    int first = -1;
     for (int k = 0; k < 4; ++k) {
       const int v = points_[rows_[i]].p.vertex[k];
-      if (v >= 0 && k_index_[v] >= 0) C(i, k_index_[v]) += points_[rows_[i]].p.weight[k];
+      if (v < 0 || k_index_[v] < 0) continue;
+      entries.emplace_back(i, k_index_[v], points_[rows_[i]].p.weight[k]);
+      if (first >= 0) linked.unite(first, k_index_[v]);
+      first = k_index_[v];
     }
-  // C = U S V^T: the pseudo-inverse meets consistent targets exactly, and the columns of V past
-  // the numerical rank span the motions of K that leave every row's point in place.
-  Eigen::BDCSVD<Eigen::MatrixXd> svd(C, Eigen::ComputeThinU | Eigen::ComputeFullV);
-  const Eigen::VectorXd& s = svd.singularValues();
-  const double tol = 1e-10 * std::max(1.0, s.size() ? s(0) : 0.0);
-  int rank = 0;
-  while (rank < s.size() && s(rank) > tol) ++rank;
-  C_pinv_ = svd.matrixV().leftCols(rank) * s.head(rank).cwiseInverse().asDiagonal() *
-            svd.matrixU().leftCols(rank).transpose();
-  const Eigen::MatrixXd N = svd.matrixV().rightCols(nk - rank);
+  }
+  C_.resize(m, nk);
+  C_.setFromTriplets(entries.begin(), entries.end());
+  // The rows couple only the vertices of nearby points: each connected group of K vertices is
+  // solved on its own. Per group, the eigenvectors of C^T C with (numerically) zero eigenvalues
+  // span the motions that leave every row's point in place, and the others give the
+  // least-squares (minimum-norm) correction. A group of n vertices costs n^3 whatever its number
+  // of rows, where an SVD of the rows cost rows * n^2 (seconds for thousands of points).
+  std::vector<int> group_of(nk, -1);
+  for (int kk = 0; kk < nk; ++kk) {
+    const int root = linked.find(kk);
+    if (group_of[root] < 0) {
+      group_of[root] = static_cast<int>(groups_k_.size());
+      groups_k_.emplace_back();
+    }
+    group_of[kk] = group_of[root];
+    groups_k_[group_of[kk]].vertices.push_back(kk);
+  }
+  std::vector<int> local(nk);
+  for (const KGroup& g : groups_k_)
+    for (size_t i = 0; i < g.vertices.size(); ++i) local[g.vertices[i]] = static_cast<int>(i);
+  std::vector<Eigen::MatrixXd> gram(groups_k_.size());
+  for (size_t g = 0; g < groups_k_.size(); ++g)
+    gram[g].setZero(groups_k_[g].vertices.size(), groups_k_[g].vertices.size());
+  const SparseMatrix Ct = C_.transpose();  // column i: the K vertices of row i
+  for (int i = 0; i < m; ++i)
+    for (SparseMatrix::InnerIterator a(Ct, i); a; ++a)
+      for (SparseMatrix::InnerIterator b(Ct, i); b; ++b)
+        gram[group_of[a.row()]](local[a.row()], local[b.row()]) += a.value() * b.value();
+  std::vector<Eigen::MatrixXd> null_space(groups_k_.size());
+  for (size_t g = 0; g < groups_k_.size(); ++g) {
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(gram[g]);
+    const Eigen::VectorXd& lambda = eig.eigenvalues();  // ascending
+    const double tol = 1e-12 * std::max(1.0, lambda(lambda.size() - 1));
+    int nulls = 0;
+    while (nulls < lambda.size() && lambda(nulls) <= tol) ++nulls;
+    const auto range = eig.eigenvectors().rightCols(lambda.size() - nulls);
+    groups_k_[g].pinv = range * lambda.tail(lambda.size() - nulls).cwiseInverse().asDiagonal() *
+                        range.transpose();
+    null_space[g] = eig.eigenvectors().leftCols(nulls);
+    // Rows that fix every motion of their vertices fix the vertices: no reduced unknowns.
+    if (nulls == 0)
+      for (int kk : groups_k_[g].vertices) fixed_[k_vertices_[kk]] = 1;
+    else
+      needs_basis_ = true;
+  }
+  if (!needs_basis_) return;
 
   std::vector<Eigen::Triplet<double>> z;
   int col = 0;
   for (int v = 0; v < nv; ++v)
-    if (k_index_[v] < 0) {
+    if (k_index_[v] < 0 || fixed_[v]) {
       for (int c3 = 0; c3 < 3; ++c3) z.emplace_back(3 * v + c3, col + c3, 1.0);
       col += 3;
     }
-  for (int j = 0; j < N.cols(); ++j, col += 3)
-    for (int kk = 0; kk < nk; ++kk)
-      if (N(kk, j) != 0.0)
-        for (int c3 = 0; c3 < 3; ++c3) z.emplace_back(3 * k_vertices_[kk] + c3, col + c3, N(kk, j));
+  for (size_t g = 0; g < groups_k_.size(); ++g)
+    for (int j = 0; j < null_space[g].cols(); ++j, col += 3)
+      for (size_t i = 0; i < groups_k_[g].vertices.size(); ++i)
+        if (null_space[g](i, j) != 0.0)
+          for (int c3 = 0; c3 < 3; ++c3)
+            z.emplace_back(3 * k_vertices_[groups_k_[g].vertices[i]] + c3, col + c3,
+                           null_space[g](i, j));
   Z_.resize(3 * nv, col);
   Z_.setFromTriplets(z.begin(), z.end());
 }
@@ -165,9 +213,14 @@ Eigen::VectorXd ConstraintSystem::displacement(const Points& X, const Points& T)
         x += p.weight[k] * (X.row(p.vertex[k]).transpose() + d.segment<3>(3 * p.vertex[k]));
     residual.row(i) = T.row(rows_[i]) - x.transpose();
   }
-  const Eigen::MatrixXd dK = C_pinv_ * residual;
-  for (size_t kk = 0; kk < k_vertices_.size(); ++kk)
-    d.segment<3>(3 * k_vertices_[kk]) = dK.row(kk).transpose();
+  const Eigen::MatrixXd Ctr = C_.transpose() * residual;
+  for (const KGroup& g : groups_k_) {
+    Eigen::MatrixXd r(g.vertices.size(), 3);
+    for (size_t i = 0; i < g.vertices.size(); ++i) r.row(i) = Ctr.row(g.vertices[i]);
+    const Eigen::MatrixXd dK = g.pinv * r;
+    for (size_t i = 0; i < g.vertices.size(); ++i)
+      d.segment<3>(3 * k_vertices_[g.vertices[i]]) = dK.row(i).transpose();
+  }
   return d;
 }
 

@@ -21,6 +21,10 @@ class ConstraintSystem {
   // Fixes vertices that no term touches (their Hessian rows would be empty).
   void fixUnused(const std::vector<char>& used);
   bool hasLinearRows() const { return !k_vertices_.empty(); }
+  // True when the linear rows leave some of their vertices free to move (the Newton system is
+  // then solved in the reduced unknowns of basis()); rows that determine their vertices make
+  // them fixed() instead.
+  bool needsBasis() const { return needs_basis_; }
   // Largest rotation angle of the transform groups (radians), to bound continuation steps.
   double maxRotation() const { return max_rotation_; }
 
@@ -30,7 +34,7 @@ class ConstraintSystem {
   // part is the least-squares (minimum-norm) correction.
   Eigen::VectorXd displacement(const Points& X, const Points& T) const;
   // Z (3 #V by n) mapping reduced unknowns to displacements: identity on non-K vertices, the
-  // null space of C (per coordinate) on K. Only when hasLinearRows().
+  // null space of C (per coordinate) on K. Only when needsBasis().
   const SparseMatrix& basis() const { return Z_; }
 
  private:
@@ -46,7 +50,13 @@ class ConstraintSystem {
   std::vector<int> fixed_point_;  // per vertex, the point that fixes it, or -1
   std::vector<int> rows_;         // points that are linear rows
   std::vector<int> k_vertices_, k_index_;
-  Eigen::MatrixXd C_pinv_;  // |K| by #rows
+  struct KGroup {
+    std::vector<int> vertices;  // indices into k_vertices_ coupled by rows
+    Eigen::MatrixXd pinv;       // (C^T C)^+ on them: least-squares correction from C^T r
+  };
+  SparseMatrix C_;  // #rows by |K|
+  std::vector<KGroup> groups_k_;
+  bool needs_basis_ = false;
   SparseMatrix Z_;
   double max_rotation_ = 0.0;
 };

@@ -1,10 +1,13 @@
 #include "tetdeform/solver.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <memory>
 #include <stdexcept>
+#include <tuple>
+#include <vector>
 
 #include "assembly.h"
 #include "constraint_system.h"
@@ -80,6 +83,76 @@ std::string checkStart(const Objective& obj, const Points& start) {
   return "";
 }
 
+// Z^T H Z for a fixed pattern of H: the reduced pattern and, per reduced entry, the weighted H
+// entries it sums are found once; each Newton step is then one sparse product on H's values
+// instead of two sparse-sparse products and a symmetric expansion (0.15 s per step on a 25k-tet
+// cage, where the values map costs milliseconds).
+class ReducedProduct {
+ public:
+  // H stores both triangles (lower = false) or the lower one, and the result does the same.
+  const SparseMatrix& compute(const SparseMatrix& H, const SparseMatrix& Z, bool lower) {
+    if (map_.cols() != H.nonZeros() || reduced_.cols() != Z.cols()) build(H, Z, lower);
+    Eigen::Map<Eigen::VectorXd>(reduced_.valuePtr(), reduced_.nonZeros()) =
+        map_ * Eigen::Map<const Eigen::VectorXd>(H.valuePtr(), H.nonZeros());
+    return reduced_;
+  }
+
+ private:
+  // Reduced column b sums Z(j, b) * Z(i, a) * H(i, j) over the columns j in Z's column b and the
+  // rows a of Z's row i: built column by column, each column's few entries sorted on their own.
+  void build(const SparseMatrix& H, const SparseMatrix& Z, bool lower) {
+    // Both triangles, each value the index of the stored H entry it comes from.
+    SparseMatrix source = H;
+    for (int k = 0; k < source.nonZeros(); ++k) source.valuePtr()[k] = k;
+    if (lower) source = SparseMatrix(source.selfadjointView<Eigen::Lower>());
+    const Eigen::SparseMatrix<double, Eigen::RowMajor, int> Zr = Z;
+    const int n = static_cast<int>(Z.cols());
+    std::vector<int> outer(1, 0), inner, map_outer(1, 0), map_inner;
+    std::vector<double> map_value;
+    const size_t expected = source.nonZeros() + 2 * (Z.nonZeros() - Z.cols());
+    inner.reserve(expected);
+    map_outer.reserve(expected + 1);
+    map_inner.reserve(expected);
+    map_value.reserve(expected);
+    std::vector<std::tuple<int, int, double>> column;  // (reduced row, H entry, weight)
+    for (int b = 0; b < n; ++b) {
+      column.clear();
+      for (SparseMatrix::InnerIterator zj(Z, b); zj; ++zj)
+        for (SparseMatrix::InnerIterator h(source, zj.row()); h; ++h)
+          for (decltype(Zr)::InnerIterator zi(Zr, h.row()); zi; ++zi)
+            if (!lower || zi.col() >= b)
+              column.emplace_back(zi.col(), static_cast<int>(h.value()), zi.value() * zj.value());
+      std::sort(column.begin(), column.end());
+      for (size_t e = 0; e < column.size(); ++e) {
+        if (e == 0 || std::get<0>(column[e]) != std::get<0>(column[e - 1])) {
+          inner.push_back(std::get<0>(column[e]));
+          map_outer.push_back(map_outer.back());
+        }
+        map_inner.push_back(std::get<1>(column[e]));
+        map_value.push_back(std::get<2>(column[e]));
+        ++map_outer.back();
+      }
+      outer.push_back(static_cast<int>(inner.size()));
+    }
+    fill(reduced_, n, n, outer, inner, std::vector<double>(inner.size(), 0.0));
+    fill(map_, static_cast<int>(inner.size()), static_cast<int>(H.nonZeros()), map_outer, map_inner,
+         map_value);
+  }
+
+  template <class Matrix>
+  static void fill(Matrix& m, int rows, int cols, const std::vector<int>& outer,
+                   const std::vector<int>& inner, const std::vector<double>& value) {
+    m.resize(rows, cols);
+    m.resizeNonZeros(static_cast<Eigen::Index>(inner.size()));
+    std::copy(outer.begin(), outer.end(), m.outerIndexPtr());
+    std::copy(inner.begin(), inner.end(), m.innerIndexPtr());
+    std::copy(value.begin(), value.end(), m.valuePtr());
+  }
+
+  SparseMatrix reduced_;
+  Eigen::SparseMatrix<double, Eigen::RowMajor, int> map_;  // reduced values from H's values
+};
+
 // One Newton problem: the assembled system, restricted to the unknowns the constraints leave.
 class NewtonSystem {
  public:
@@ -100,19 +173,13 @@ class NewtonSystem {
   // Direction d (3 #V) with d = dx + Z y and Z^T H Z y = -Z^T (g + H dx).
   bool direction(const Eigen::VectorXd& rhs_full, Eigen::VectorXd& d, bool definite_only) {
     const SparseMatrix& H = assembler_.hessian();
-    if (!cs_.hasLinearRows()) {
+    if (!cs_.needsBasis()) {
       Eigen::VectorXd rhs = rhs_full;
       zeroFixed(rhs);
       return linear_.solve(H, rhs, d, definite_only);
     }
     const SparseMatrix& Z = cs_.basis();
-    SparseMatrix full;
-    if (linear_.needsFull())
-      full = H;
-    else
-      full = H.selfadjointView<Eigen::Lower>();
-    SparseMatrix reduced = Z.transpose() * full * Z;
-    if (!linear_.needsFull()) reduced = reduced.triangularView<Eigen::Lower>();
+    const SparseMatrix& reduced = reduced_.compute(H, Z, !linear_.needsFull());
     Eigen::VectorXd rhs = rhs_full;
     zeroFixed(rhs);
     Eigen::VectorXd y;
@@ -127,7 +194,7 @@ class NewtonSystem {
 
   // Gradient as the solver sees it: only the unknowns it may move.
   double gradientNorm(const Eigen::VectorXd& g) const {
-    if (!cs_.hasLinearRows()) return g.norm();
+    if (!cs_.needsBasis()) return g.norm();
     return (cs_.basis().transpose() * g).norm();
   }
 
@@ -140,6 +207,7 @@ class NewtonSystem {
   const ConstraintSystem& cs_;
   LinearSolverBase& linear_;
   Assembler assembler_;
+  ReducedProduct reduced_;
 };
 
 }  // namespace
@@ -180,8 +248,12 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
   res.linear_solver = linear->name();
   // A coarse grid makes CG's iterations independent of the mesh size far more than block Jacobi
   // alone; the paper's mode keeps the paper's block-Jacobi preconditioner.
-  if (use_cg && !paper && opt.coarse_grid && !cs->hasLinearRows()) {
-    linear->setCoarseSpace(gridCoarseSpace(start, cs->fixed()));
+  if (use_cg && !paper && opt.coarse_grid) {
+    SparseMatrix P = gridCoarseSpace(start, cs->fixed());
+    // In reduced unknowns the coarse space is Z^T P: Z's columns are orthonormal, so these are
+    // the coarse motions projected onto those the linear rows allow.
+    if (cs->needsBasis()) P = SparseMatrix(cs->basis().transpose() * P);
+    linear->setCoarseSpace(std::move(P));
     res.linear_solver += "+coarse";
   }
   NewtonSystem system(objective, *cs, *linear);

@@ -181,19 +181,18 @@ TEST(Solver, HandlesAsTargetPositions) {
   EXPECT_EQ(computeMetrics(bar, r.positions, Metric::LSD).inverted, 0);
 }
 
-TEST(Solver, LinearPointConstraints) {
-  // Handles as barycentric points inside tets (what an FFD cage sees): met exactly.
+// Anchors at the bottom, and a point at the centre of every `stride`-th tet of the top layer
+// moved by the bend (what an FFD cage sees).
+Constraints barPointConstraints(int stride) {
   const TetMesh& bar = testBar();
   Constraints c;
   c.addAnchors(verticesWhere(bar, 2, 0.0), bar.rest());
   std::vector<MeshPoint> points;
-  Points targets;
-  std::vector<Vec3> rest;
-  for (int t = 0; t < bar.numTets(); ++t) {
+  for (int t = 0, top_tets = 0; t < bar.numTets(); ++t) {
     const auto v = bar.tets().row(t);
     bool top = true;
     for (int a = 0; a < 4; ++a) top = top && bar.rest()(v(a), 2) > 3.7;
-    if (!top) continue;
+    if (!top || top_tets++ % stride) continue;
     MeshPoint p;
     for (int a = 0; a < 4; ++a) {
       p.vertex[a] = v(a);
@@ -201,18 +200,38 @@ TEST(Solver, LinearPointConstraints) {
     }
     points.push_back(p);
   }
-  ASSERT_FALSE(points.empty());
-  targets.resize(points.size(), 3);
+  Points targets(points.size(), 3);
   const Mat4 T = test::barEdits()[2].transform;  // the bend
   for (size_t i = 0; i < points.size(); ++i) {
     const Vec3 r = points[i].position(bar.rest());
     targets.row(i) = (T.topLeftCorner<3, 3>() * r + T.topRightCorner<3, 1>()).transpose();
   }
   c.addPoints(points, targets);
-  const SolveResult r = solve(Objective(bar, Metric::LSD), c, bar.rest());
-  EXPECT_EQ(r.status, Status::Converged) << r.message;
-  EXPECT_LE(r.handle_error, 1e-6 * 4.0);
-  EXPECT_EQ(computeMetrics(bar, r.positions, Metric::LSD).inverted, 0);
+  return c;
+}
+
+TEST(Solver, LinearPointConstraints) {
+  // Barycentric points inside tets are met exactly, by Cholesky and by CG with its coarse grid
+  // (issue 11, item 16: CG ran block Jacobi alone whenever there were point rows). All the top
+  // tets' centres determine their vertices (they become fixed); every third leaves some motion
+  // free (the reduced unknowns of the null-space basis).
+  const TetMesh& bar = testBar();
+  for (int stride : {1, 3}) {
+    SCOPED_TRACE("stride " + std::to_string(stride));
+    const Constraints c = barPointConstraints(stride);
+    SolverOptions cg;
+    cg.linear = LinearSolver::CG;
+    cg.cg_tolerance = 1e-8;
+    const SolveResult a = solve(Objective(bar, Metric::LSD), c, bar.rest());
+    const SolveResult b = solve(Objective(bar, Metric::LSD), c, bar.rest(), cg);
+    for (const SolveResult* r : {&a, &b}) {
+      EXPECT_EQ(r->status, Status::Converged) << r->message;
+      EXPECT_LE(r->handle_error, 1e-6 * 4.0);
+      EXPECT_EQ(computeMetrics(bar, r->positions, Metric::LSD).inverted, 0);
+    }
+    EXPECT_EQ(b.linear_solver, "cg+coarse");
+    EXPECT_LE((a.positions - b.positions).cwiseAbs().maxCoeff(), 1e-4);
+  }
 }
 
 TEST(Solver, UnreachableTargetIsReportedNotInverted) {
