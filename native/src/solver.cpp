@@ -269,6 +269,7 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
   int stalled = 0;
   double g_ref = -1.0;
   bool exact_failed = false;  // the exact Hessian was indefinite at the last try
+  bool rough_failed = false;  // a prediction was cut short: solve the next ones accurately
   Points X = start;
   double E = 0.0;  // energy at X, set by each evaluation
   Eigen::VectorXd g, hdx, d;
@@ -292,9 +293,13 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
     // it is tried first there (unless it just failed on a short step), the projection otherwise.
     const bool try_exact = reached && !paper && opt.exact_hessian_when_definite && !exact_failed;
     // While the handles are still moving the step is a prediction and may be rough; the
-    // converging steps get the full CG accuracy.
-    linear->tolerance =
-        reached ? opt.cg_tolerance : std::max(opt.cg_tolerance, opt.cg_reach_tolerance);
+    // converging steps get the full CG accuracy, and so do the predictions once a rough one was
+    // cut short: a rough solve leaves the interior behind the handles, the flip bound then cuts
+    // the step to a few percent and the sub-steps collapse (a 256 x 128 UV sphere: 21 reaching
+    // iterations with CG stopping after 2 to 11 iterations, against 3).
+    linear->tolerance = reached || rough_failed
+                            ? opt.cg_tolerance
+                            : std::max(opt.cg_tolerance, opt.cg_reach_tolerance);
     bool ok = false, used_exact = false;
     for (const HessianKind k : {try_exact ? HessianKind::Exact : kind, kind}) {
       auto te = Clock::now();
@@ -366,6 +371,10 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
           res.reach_iterations = it + 1;
         }
       } else {
+        // The handles went the fraction alpha of the sub-step: the path goes on from there
+        // (starting the next sub-step from lambda again would pull them back).
+        lambda += alpha * (trial - lambda);
+        rough_failed = true;
         dlambda = std::max(1e-12, dlambda * std::max(0.25, alpha));
       }
       if (alpha == 0.0) E_new = E;  // no step: X and its energy are unchanged

@@ -66,6 +66,35 @@ inline Surface icosphere(int levels) {
   return s;
 }
 
+// Sphere of radius r as Blender's primitive_uv_sphere_add makes it: `rings` bands of `segments`
+// quads from pole to pole, the poles single vertices with triangle fans, each quad split into
+// two triangles. Vertex 0 is the north pole (z = r), the last one the south pole.
+inline Surface uvSphere(int segments, int rings, double r = 1.0) {
+  Surface s;
+  const int nv = segments * (rings - 1) + 2;
+  s.V.resize(nv, 3);
+  s.V.row(0) << 0, 0, r;
+  s.V.row(nv - 1) << 0, 0, -r;
+  for (int i = 1; i < rings; ++i)
+    for (int j = 0; j < segments; ++j) {
+      const double theta = M_PI * i / rings, phi = 2 * M_PI * j / segments;
+      s.V.row(1 + (i - 1) * segments + j) << r * std::sin(theta) * std::cos(phi),
+          r * std::sin(theta) * std::sin(phi), r * std::cos(theta);
+    }
+  auto ring = [&](int i, int j) { return 1 + (i - 1) * segments + (j % segments); };
+  s.F.resize(2 * segments * (rings - 1), 3);
+  int f = 0;
+  for (int j = 0; j < segments; ++j) {
+    s.F.row(f++) << 0, ring(1, j), ring(1, j + 1);
+    s.F.row(f++) << nv - 1, ring(rings - 1, j + 1), ring(rings - 1, j);
+    for (int i = 1; i + 1 < rings; ++i) {
+      s.F.row(f++) << ring(i, j), ring(i + 1, j), ring(i + 1, j + 1);
+      s.F.row(f++) << ring(i, j), ring(i + 1, j + 1), ring(i, j + 1);
+    }
+  }
+  return s;
+}
+
 // Torus around the z axis, tube radius r at distance R, nu by nv quads split into triangles.
 inline Surface torus(double R, double r, int nu, int nv) {
   Surface s;

@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "bar_edits.h"
+#include "sphere_edit.h"
 #include "tetdeform/metrics.h"
 #include "tetdeform/solver.h"
 
@@ -232,6 +233,23 @@ TEST(Solver, LinearPointConstraints) {
     EXPECT_EQ(b.linear_solver, "cg+coarse");
     EXPECT_LE((a.positions - b.positions).cwiseAbs().maxCoeff(), 1e-4);
   }
+}
+
+TEST(Solver, RoughPredictionsCutShortDoNotStallTheContinuation) {
+  // Issue 11, item 15: on a 256 x 128 UV sphere the loose CG of the predictions left the
+  // interior behind the handles, the flip bound cut the steps to under 1%, and the shrinking
+  // sub-steps (each restarted from the old path parameter, pulling the handles back) took 21
+  // iterations to reach the targets, or stalled as "unreachable". The same collapse on a
+  // 64 x 32 sphere with rougher predictions: unreachable after 32 iterations, handle error 0.76.
+  const test::SphereEdit e = test::sphereEdit(64, 32, 90.0);
+  SolverOptions opt;
+  opt.linear = LinearSolver::CG;
+  opt.cg_reach_tolerance = 0.3;
+  const SolveResult r = solve(Objective(e.mesh, Metric::LSD), e.constraints, e.mesh.rest(), opt);
+  EXPECT_EQ(r.status, Status::Converged) << r.message;
+  EXPECT_LE(r.reach_iterations, 8);
+  EXPECT_LE(r.handle_error, 1e-9);
+  EXPECT_EQ(computeMetrics(e.mesh, r.positions, Metric::LSD).inverted, 0);
 }
 
 TEST(Solver, UnreachableTargetIsReportedNotInverted) {
