@@ -185,12 +185,16 @@ class BlockJacobi {
 // by the same Cholesky as the direct solver (its symbolic analysis kept across Newton steps).
 class CoarseCorrection {
  public:
-  // False when Ac does not factor (A indefinite on the coarse space): then it is not used.
+  // False when Ac does not factor even with a diagonal shift: then it is not used.
   bool compute(const SparseMatrix& A, const SparseMatrix& P, const SparseMatrix& Pt) {
     P_ = &P;
     Pt_ = &Pt;
     const SparseMatrix Ac = SparseMatrix(Pt * (A * P)).triangularView<Eigen::Lower>();
-    return factor_->factor(Ac, true);
+    // A grid node that reaches its few free vertices with tiny trilinear weights makes Ac
+    // numerically semi-definite (on a 256 x 128 UV sphere: diagonal 3.7e-10 against 0.48, and
+    // every factorization failed, leaving block Jacobi alone at 90-350 CG iterations a solve
+    // instead of 13-45). A shifted Ac is still a symmetric positive definite preconditioner.
+    return factor_->factor(Ac, false);
   }
   // z += P Ac^-1 P^T r.
   void add(const Eigen::VectorXd& r, Eigen::VectorXd& z) const {

@@ -46,3 +46,37 @@ TEST(LinearSolver, IndefiniteCholeskyFailsQuietlyAndTheShiftFallbackStays) {
   EXPECT_EQ(out, "");
   EXPECT_EQ(err, "");
 }
+
+TEST(LinearSolver, CoarseGridWithABarelySupportedNodeStillPreconditions) {
+  // Issue 11, item 15: a grid node reaching its vertex with a tiny trilinear weight made the
+  // coarse operator numerically semi-definite; its factorization failed and CG ran on block
+  // Jacobi alone. A chain of n vertex blocks (a 1-D stiffness) with aggregates of 20 vertices,
+  // plus one node that adds nothing new: 1e-9 times the second aggregate (Ac semi-definite).
+  const int n = 400;
+  std::vector<Eigen::Triplet<double>> a, p;
+  for (int i = 0; i < n; ++i)
+    for (int c = 0; c < 3; ++c) {
+      a.emplace_back(3 * i + c, 3 * i + c, i == 0 ? 3.0 : 2.0);
+      if (i > 0) {
+        a.emplace_back(3 * i + c, 3 * i - 3 + c, -1.0);
+        a.emplace_back(3 * i - 3 + c, 3 * i + c, -1.0);
+      }
+      p.emplace_back(3 * i + c, 3 * (i / 20) + c, 1.0);
+    }
+  const int tiny = 3 * (n / 20);
+  for (int i = 20; i < 40; ++i)
+    for (int c = 0; c < 3; ++c) p.emplace_back(3 * i + c, tiny + c, 1e-9);
+  SparseMatrix A(3 * n, 3 * n), P(3 * n, tiny + 3);
+  A.setFromTriplets(a.begin(), a.end());
+  P.setFromTriplets(p.begin(), p.end());
+  const Eigen::VectorXd b = Eigen::VectorXd::Ones(3 * n);
+  Eigen::VectorXd x;
+  auto jacobi = makeConjugateGradient(5000), two_level = makeConjugateGradient(5000);
+  jacobi->tolerance = two_level->tolerance = 1e-8;
+  two_level->setCoarseSpace(P);
+  ASSERT_TRUE(jacobi->solve(A, b, x, true));
+  ASSERT_TRUE(two_level->solve(A, b, x, true));
+  EXPECT_LE((A * x - b).norm(), 1e-7 * b.norm());
+  EXPECT_LT(2 * two_level->iterations, jacobi->iterations)
+      << two_level->iterations << " against " << jacobi->iterations;
+}
