@@ -4,12 +4,29 @@
 # median of several runs (one run at 500k tets) and methods are compared within one run.
 #   scripts/bench.sh            all cases
 #   scripts/bench.sh quick      10k tets only
+#   scripts/bench.sh sphere     only the dense UV sphere edits (issue 11, item 15)
+#   scripts/bench.sh cage       only the voxel-cage edits with many handle points (item 16)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 mkdir -p bench/results
 core=build/native/tetdeform_bench_core
 out=bench/results/core.jsonl
+
+# UV spheres of radius 1 (Blender's primitive_uv_sphere_add), 45 and 15 degrees about y plus a
+# translation; and the 25.6k-tet voxel cage of the 256 x 128 sphere with 20 to 6657 points a side.
+sphere_cases() {
+  "$core" sphere 128 64 45 3 600 "$out"
+  "$core" sphere 256 128 45 3 600 "$out"
+  "$core" sphere 256 128 15 3 600 "$out"
+}
+cage_cases() {
+  for points in 20 100 500 6657; do "$core" cage "$points" 5 "$out"; done
+}
+case "${1:-}" in
+  sphere) sphere_cases; exit 0 ;;
+  cage) cage_cases; exit 0 ;;
+esac
 
 "$core" elements 100000 5 "$out"
 sizes=(10000 100000 500000)
@@ -21,6 +38,11 @@ for tets in "${sizes[@]}"; do
   # The paper's solver gets ten minutes per run; a record with status time_limit says it was cut.
   "$core" edit "$tets" paper "$repeats" 600 "$out"
 done
+
+if [ "${1:-}" != quick ]; then
+  sphere_cases
+  cage_cases
+fi
 
 if [ -x build/native/tetdeform_bench_meshing ]; then
   build/native/tetdeform_bench_meshing bench/results/meshing.jsonl

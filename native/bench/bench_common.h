@@ -45,6 +45,11 @@ class Record {
     return *this;
   }
   Record& set(const std::string& key, int value) { return set(key, static_cast<double>(value)); }
+  // The fields of another record, after these.
+  Record& extend(const Record& other) {
+    fields_.insert(fields_.end(), other.fields_.begin(), other.fields_.end());
+    return *this;
+  }
   std::string json() const {
     std::string out = "{";
     for (size_t i = 0; i < fields_.size(); ++i)
