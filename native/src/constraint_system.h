@@ -20,9 +20,11 @@ class ConstraintSystem {
   const std::vector<char>& fixed() const { return fixed_; }
   // Fixes vertices that no term touches (their Hessian rows would be empty).
   void fixUnused(const std::vector<char>& used);
-  // Linear rows: the unknowns are then reduced through basis() (which leaves out pinned
-  // coordinates too).
-  bool hasLinearRows() const { return reduced_; }
+  bool hasLinearRows() const { return !k_vertices_.empty(); }
+  // True when the linear rows leave some of their vertices free to move (the Newton system is
+  // then solved in the reduced unknowns of basis()); rows that determine their vertices make
+  // them fixed() instead.
+  bool needsBasis() const { return needs_basis_; }
   // 3 #V flags: coordinates pinned at their start values (CoordinatePin).
   const std::vector<char>& pinned() const { return pinned_; }
   // Largest rotation angle of the transform groups (radians), to bound continuation steps.
@@ -34,8 +36,8 @@ class ConstraintSystem {
   // part is the least-squares (minimum-norm) correction.
   Eigen::VectorXd displacement(const Points& X, const Points& T) const;
   // Z (3 #V by n) mapping reduced unknowns to displacements: identity on the unpinned
-  // coordinates of non-K vertices, the null space of C (per coordinate) on K. Only when
-  // hasLinearRows().
+  // coordinates of non-K (and fixed) vertices, the null space of C (per coordinate) on K. Only
+  // when needsBasis().
   const SparseMatrix& basis() const { return Z_; }
 
  private:
@@ -51,10 +53,15 @@ class ConstraintSystem {
   std::vector<int> fixed_point_;  // per vertex, the point that fixes it, or -1
   std::vector<int> rows_;         // points that are linear rows
   std::vector<int> k_vertices_, k_index_;
-  Eigen::MatrixXd C_pinv_;  // |K| by #rows
+  struct KGroup {
+    std::vector<int> vertices;  // indices into k_vertices_ coupled by rows
+    Eigen::MatrixXd pinv;       // (C^T C)^+ on them: least-squares correction from C^T r
+  };
+  SparseMatrix C_;  // #rows by |K|
+  std::vector<KGroup> groups_k_;
+  bool needs_basis_ = false;
   SparseMatrix Z_;
   double max_rotation_ = 0.0;
-  bool reduced_ = false;
   std::vector<char> pinned_;
 };
 

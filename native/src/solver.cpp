@@ -1,14 +1,18 @@
 #include "tetdeform/solver.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <memory>
 #include <stdexcept>
+#include <tuple>
+#include <vector>
 
 #include "assembly.h"
 #include "constraint_system.h"
 #include "linear_solver.h"
+#include "parallel.h"
 #include "tetdeform/flip_bound.h"
 #include "tetdeform/metrics.h"
 
@@ -55,6 +59,17 @@ Points asPoints(const Eigen::VectorXd& d) {
   return Eigen::Map<const Points>(d.data(), d.size() / 3, 3);
 }
 
+// Tets of X that are inverted or flat: det J <= kDetEpsilon, where barrier metrics are +inf.
+int flatTets(const TetMesh& mesh, const Points& X) {
+  int flat = 0;
+  const int nt = mesh.numTets();
+#pragma omp parallel for reduction(+ : flat) schedule(static) if (nt >= kParallelMinimum)
+  for (int t = 0; t < nt; ++t)
+    flat += !(edgeMatrix(X, mesh.tets(), t).determinant() * mesh.restInverse(t).determinant() >
+              kDetEpsilon);
+  return flat;
+}
+
 // Checks the start and reports the first problem, or "" when it is usable.
 std::string checkStart(const Objective& obj, const Points& start) {
   const TetMesh& mesh = obj.mesh();
@@ -62,20 +77,88 @@ std::string checkStart(const Objective& obj, const Points& start) {
     return "start has " + std::to_string(start.rows()) + " vertices, the mesh " +
            std::to_string(mesh.numVertices());
   if (!start.allFinite()) return "start positions are not all finite";
-  int inverted = 0;
-  for (int t = 0; t < mesh.numTets(); ++t)
-    if (!(edgeMatrix(start, mesh.tets(), t).determinant() > 0.0)) ++inverted;
-  if (inverted) return "start has " + std::to_string(inverted) + " inverted or flat tets";
+  if (const int flat = flatTets(mesh, start))
+    return "start has " + std::to_string(flat) + " inverted or flat tets";
   if (!std::isfinite(obj.energy(start))) return "start energy is infinite";
   return "";
 }
+
+// Z^T H Z for a fixed pattern of H: the reduced pattern and, per reduced entry, the weighted H
+// entries it sums are found once; each Newton step is then one sparse product on H's values
+// instead of two sparse-sparse products and a symmetric expansion (0.15 s per step on a 25k-tet
+// cage, where the values map costs milliseconds).
+class ReducedProduct {
+ public:
+  // H stores both triangles (lower = false) or the lower one, and the result does the same.
+  const SparseMatrix& compute(const SparseMatrix& H, const SparseMatrix& Z, bool lower) {
+    if (map_.cols() != H.nonZeros() || reduced_.cols() != Z.cols()) build(H, Z, lower);
+    Eigen::Map<Eigen::VectorXd>(reduced_.valuePtr(), reduced_.nonZeros()) =
+        map_ * Eigen::Map<const Eigen::VectorXd>(H.valuePtr(), H.nonZeros());
+    return reduced_;
+  }
+
+ private:
+  // Reduced column b sums Z(j, b) * Z(i, a) * H(i, j) over the columns j in Z's column b and the
+  // rows a of Z's row i: built column by column, each column's few entries sorted on their own.
+  void build(const SparseMatrix& H, const SparseMatrix& Z, bool lower) {
+    // Both triangles, each value the index of the stored H entry it comes from.
+    SparseMatrix source = H;
+    for (int k = 0; k < source.nonZeros(); ++k) source.valuePtr()[k] = k;
+    if (lower) source = SparseMatrix(source.selfadjointView<Eigen::Lower>());
+    const Eigen::SparseMatrix<double, Eigen::RowMajor, int> Zr = Z;
+    const int n = static_cast<int>(Z.cols());
+    std::vector<int> outer(1, 0), inner, map_outer(1, 0), map_inner;
+    std::vector<double> map_value;
+    const size_t expected = source.nonZeros() + 2 * (Z.nonZeros() - Z.cols());
+    inner.reserve(expected);
+    map_outer.reserve(expected + 1);
+    map_inner.reserve(expected);
+    map_value.reserve(expected);
+    std::vector<std::tuple<int, int, double>> column;  // (reduced row, H entry, weight)
+    for (int b = 0; b < n; ++b) {
+      column.clear();
+      for (SparseMatrix::InnerIterator zj(Z, b); zj; ++zj)
+        for (SparseMatrix::InnerIterator h(source, zj.row()); h; ++h)
+          for (decltype(Zr)::InnerIterator zi(Zr, h.row()); zi; ++zi)
+            if (!lower || zi.col() >= b)
+              column.emplace_back(zi.col(), static_cast<int>(h.value()), zi.value() * zj.value());
+      std::sort(column.begin(), column.end());
+      for (size_t e = 0; e < column.size(); ++e) {
+        if (e == 0 || std::get<0>(column[e]) != std::get<0>(column[e - 1])) {
+          inner.push_back(std::get<0>(column[e]));
+          map_outer.push_back(map_outer.back());
+        }
+        map_inner.push_back(std::get<1>(column[e]));
+        map_value.push_back(std::get<2>(column[e]));
+        ++map_outer.back();
+      }
+      outer.push_back(static_cast<int>(inner.size()));
+    }
+    fill(reduced_, n, n, outer, inner, std::vector<double>(inner.size(), 0.0));
+    fill(map_, static_cast<int>(inner.size()), static_cast<int>(H.nonZeros()), map_outer, map_inner,
+         map_value);
+  }
+
+  template <class Matrix>
+  static void fill(Matrix& m, int rows, int cols, const std::vector<int>& outer,
+                   const std::vector<int>& inner, const std::vector<double>& value) {
+    m.resize(rows, cols);
+    m.resizeNonZeros(static_cast<Eigen::Index>(inner.size()));
+    std::copy(outer.begin(), outer.end(), m.outerIndexPtr());
+    std::copy(inner.begin(), inner.end(), m.innerIndexPtr());
+    std::copy(value.begin(), value.end(), m.valuePtr());
+  }
+
+  SparseMatrix reduced_;
+  Eigen::SparseMatrix<double, Eigen::RowMajor, int> map_;  // reduced values from H's values
+};
 
 // One Newton problem: the assembled system, restricted to the unknowns the constraints leave.
 class NewtonSystem {
  public:
   NewtonSystem(const Objective& obj, const ConstraintSystem& cs, LinearSolverBase& linear)
       : cs_(cs), linear_(linear), assembler_(obj, cs.fixed(), linear.needsFull()) {
-    if (cs.hasLinearRows()) return;  // Z leaves pinned coordinates out
+    if (cs.needsBasis()) return;  // Z leaves pinned coordinates out
     for (size_t i = 0; i < cs.pinned().size(); ++i)
       if (cs.pinned()[i] && !cs.fixed()[i / 3]) pinned_.push_back(static_cast<int>(i));
     if (pinned_.empty()) return;
@@ -104,7 +187,7 @@ class NewtonSystem {
   // Direction d (3 #V) with d = dx + Z y and Z^T H Z y = -Z^T (g + H dx).
   bool direction(const Eigen::VectorXd& rhs_full, Eigen::VectorXd& d, bool definite_only) {
     const SparseMatrix& H = assembler_.hessian();
-    if (!cs_.hasLinearRows()) {
+    if (!cs_.needsBasis()) {
       Eigen::VectorXd rhs = rhs_full;
       zeroFixed(rhs);
       if (pinned_.empty()) return linear_.solve(H, rhs, d, definite_only);
@@ -119,13 +202,7 @@ class NewtonSystem {
       return ok;
     }
     const SparseMatrix& Z = cs_.basis();
-    SparseMatrix full;
-    if (linear_.needsFull())
-      full = H;
-    else
-      full = H.selfadjointView<Eigen::Lower>();
-    SparseMatrix reduced = Z.transpose() * full * Z;
-    if (!linear_.needsFull()) reduced = reduced.triangularView<Eigen::Lower>();
+    const SparseMatrix& reduced = reduced_.compute(H, Z, !linear_.needsFull());
     Eigen::VectorXd rhs = rhs_full;
     zeroFixed(rhs);
     Eigen::VectorXd y;
@@ -140,7 +217,7 @@ class NewtonSystem {
 
   // Gradient as the solver sees it: only the unknowns it may move.
   double gradientNorm(const Eigen::VectorXd& g) const {
-    if (!cs_.hasLinearRows()) return g.norm();
+    if (!cs_.needsBasis()) return g.norm();
     return (cs_.basis().transpose() * g).norm();
   }
 
@@ -156,6 +233,7 @@ class NewtonSystem {
   std::vector<int> pinned_;  // pinned coordinates (3 v + axis) of free vertices, without Z
   std::vector<int> pinned_offsets_, pinned_diagonal_;  // their entries in the Hessian's values
   SparseMatrix masked_;
+  ReducedProduct reduced_;
 };
 
 }  // namespace
@@ -196,11 +274,14 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
   res.linear_solver = linear->name();
   // A coarse grid makes CG's iterations independent of the mesh size far more than block Jacobi
   // alone; the paper's mode keeps the paper's block-Jacobi preconditioner.
-  // With linear rows or pins the unknowns are Z's reduced ones, and so is the coarse space.
   if (use_cg && !paper && opt.coarse_grid) {
     SparseMatrix P = gridCoarseSpace(start, cs->fixed());
-    if (cs->hasLinearRows()) P = SparseMatrix(cs->basis().transpose() * P);
-    else  // pinned coordinates are fixed unknowns, like fixed vertices' rows
+    // In reduced unknowns the coarse space is Z^T P: Z's columns are orthonormal, so these are
+    // the coarse motions projected onto those the linear rows allow (Z leaves pinned
+    // coordinates out). Without Z, pinned coordinates are fixed unknowns, like fixed vertices.
+    if (cs->needsBasis())
+      P = SparseMatrix(cs->basis().transpose() * P);
+    else
       P.prune([&](int row, int, double) { return !cs->pinned()[row]; });
     linear->setCoarseSpace(std::move(P));
     res.linear_solver += "+coarse";
@@ -218,6 +299,7 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
   int stalled = 0;
   double g_ref = -1.0;
   bool exact_failed = false;  // the exact Hessian was indefinite at the last try
+  bool rough_failed = false;  // a prediction was cut short: solve the next ones accurately
   Points X = start;
   double E = 0.0;  // energy at X, set by each evaluation
   Eigen::VectorXd g, hdx, d;
@@ -241,9 +323,13 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
     // it is tried first there (unless it just failed on a short step), the projection otherwise.
     const bool try_exact = reached && !paper && opt.exact_hessian_when_definite && !exact_failed;
     // While the handles are still moving the step is a prediction and may be rough; the
-    // converging steps get the full CG accuracy.
-    linear->tolerance =
-        reached ? opt.cg_tolerance : std::max(opt.cg_tolerance, opt.cg_reach_tolerance);
+    // converging steps get the full CG accuracy, and so do the predictions once a rough one was
+    // cut short: a rough solve leaves the interior behind the handles, the flip bound then cuts
+    // the step to a few percent and the sub-steps collapse (a 256 x 128 UV sphere: 21 reaching
+    // iterations with CG stopping after 2 to 11 iterations, against 3).
+    linear->tolerance = reached || rough_failed
+                            ? opt.cg_tolerance
+                            : std::max(opt.cg_tolerance, opt.cg_reach_tolerance);
     bool ok = false, used_exact = false;
     for (const HessianKind k : {try_exact ? HessianKind::Exact : kind, kind}) {
       auto te = Clock::now();
@@ -275,15 +361,21 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
     // The paper's safeguard: fall back to steepest descent when d is not a descent direction.
     if (reached && g.dot(d) > -1e-12 * d.squaredNorm()) d = -g;
 
+    // Projected Newton keeps every metric flip-free: the step is cut at the flip bound, and a
+    // trial with a flat or inverted tet is infeasible even where the metric is finite (ARAP,
+    // stretch). The paper's mode relies on the barrier alone.
     double alpha = 1.0;
-    if (barrier && !paper)
+    if (!paper)
       alpha = std::min(
           1.0, opt.flip_safety * flipBound(X, asPoints(d), mesh.tets(), 1.0 / opt.flip_safety));
     double E_new = std::numeric_limits<double>::infinity();
     const double slope = g.dot(d);
     int backtracks = 0;
     for (; backtracks < 60; ++backtracks, alpha *= opt.backtrack) {
-      E_new = objective.energy(step(X, d, alpha));
+      const Points Y = step(X, d, alpha);
+      E_new = objective.energy(Y);
+      if (!paper && !barrier && std::isfinite(E_new) && flatTets(mesh, Y) > 0)
+        E_new = std::numeric_limits<double>::infinity();
       // While reaching, the handles move and the energy may rise: only finiteness is asked.
       if (std::isfinite(E_new) && (!reached || E_new <= E + opt.armijo * alpha * slope)) break;
     }
@@ -309,6 +401,10 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
           res.reach_iterations = it + 1;
         }
       } else {
+        // The handles went the fraction alpha of the sub-step: the path goes on from there
+        // (starting the next sub-step from lambda again would pull them back).
+        lambda += alpha * (trial - lambda);
+        rough_failed = true;
         dlambda = std::max(1e-12, dlambda * std::max(0.25, alpha));
       }
       if (alpha == 0.0) E_new = E;  // no step: X and its energy are unchanged

@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "bar_edits.h"
+#include "sphere_edit.h"
 #include "tetdeform/metrics.h"
 #include "tetdeform/solver.h"
 
@@ -98,12 +99,32 @@ TEST(Solver, ImrAndArapEditsForComparison) {
       const Outcome o = runEdit(m, edit.transform);
       EXPECT_NE(o.result.status, Status::InvalidInput);
       EXPECT_LE(o.result.handle_error, 1e-6 * 4.0);
-      if (m == Metric::IMR) EXPECT_EQ(o.metrics.inverted, 0);  // barrier metric
+      EXPECT_EQ(o.metrics.inverted, 0);  // the line search keeps ARAP flip-free too
       expectMonotoneOnceReached(o.result);
       std::printf("%-4s %-9s status %s volume %.4f stretch %.4f inverted %d\n", metricName(m),
                   edit.name.c_str(), statusName(o.result.status), o.metrics.volume_ratio,
                   o.metrics.stretch, o.metrics.inverted);
     }
+  }
+}
+
+TEST(Solver, MetricsWithoutBarrierStayFlipFree) {
+  // Issue 11, item 2: ARAP is finite at inverted tets, so a line search that only asks for a
+  // finite energy walked into them. The top turned 30 degrees about the bar's axis and pushed
+  // down to half the length inverted 9 tets (min det J -0.27) before the flip bound and the
+  // det J > 0 test were applied to every metric.
+  const Vec3 top(0.5, 0.5, 4.0);
+  Mat4 squash_twist = test::rotationAbout(top, Vec3::UnitZ(), M_PI / 6);
+  squash_twist(2, 3) -= 2.0;
+  for (Metric m : {Metric::ARAP, Metric::STRETCH}) {
+    SCOPED_TRACE(metricName(m));
+    const Outcome o = runEdit(m, squash_twist);
+    EXPECT_NE(o.result.status, Status::InvalidInput) << o.result.message;
+    EXPECT_EQ(o.metrics.inverted, 0);
+    EXPECT_GT(o.metrics.min_det, 0.0);
+    EXPECT_LE(o.result.handle_error, 1e-6 * 4.0) << statusName(o.result.status);
+    std::printf("%-7s squash+twist30 status %s iterations %d min det %.3f\n", metricName(m),
+                statusName(o.result.status), o.result.iterations, o.metrics.min_det);
   }
 }
 
@@ -161,19 +182,18 @@ TEST(Solver, HandlesAsTargetPositions) {
   EXPECT_EQ(computeMetrics(bar, r.positions, Metric::LSD).inverted, 0);
 }
 
-TEST(Solver, LinearPointConstraints) {
-  // Handles as barycentric points inside tets (what an FFD cage sees): met exactly.
+// Anchors at the bottom, and a point at the centre of every `stride`-th tet of the top layer
+// moved by the bend (what an FFD cage sees).
+Constraints barPointConstraints(int stride) {
   const TetMesh& bar = testBar();
   Constraints c;
   c.addAnchors(verticesWhere(bar, 2, 0.0), bar.rest());
   std::vector<MeshPoint> points;
-  Points targets;
-  std::vector<Vec3> rest;
-  for (int t = 0; t < bar.numTets(); ++t) {
+  for (int t = 0, top_tets = 0; t < bar.numTets(); ++t) {
     const auto v = bar.tets().row(t);
     bool top = true;
     for (int a = 0; a < 4; ++a) top = top && bar.rest()(v(a), 2) > 3.7;
-    if (!top) continue;
+    if (!top || top_tets++ % stride) continue;
     MeshPoint p;
     for (int a = 0; a < 4; ++a) {
       p.vertex[a] = v(a);
@@ -181,18 +201,55 @@ TEST(Solver, LinearPointConstraints) {
     }
     points.push_back(p);
   }
-  ASSERT_FALSE(points.empty());
-  targets.resize(points.size(), 3);
+  Points targets(points.size(), 3);
   const Mat4 T = test::barEdits()[2].transform;  // the bend
   for (size_t i = 0; i < points.size(); ++i) {
     const Vec3 r = points[i].position(bar.rest());
     targets.row(i) = (T.topLeftCorner<3, 3>() * r + T.topRightCorner<3, 1>()).transpose();
   }
   c.addPoints(points, targets);
-  const SolveResult r = solve(Objective(bar, Metric::LSD), c, bar.rest());
+  return c;
+}
+
+TEST(Solver, LinearPointConstraints) {
+  // Barycentric points inside tets are met exactly, by Cholesky and by CG with its coarse grid
+  // (issue 11, item 16: CG ran block Jacobi alone whenever there were point rows). All the top
+  // tets' centres determine their vertices (they become fixed); every third leaves some motion
+  // free (the reduced unknowns of the null-space basis).
+  const TetMesh& bar = testBar();
+  for (int stride : {1, 3}) {
+    SCOPED_TRACE("stride " + std::to_string(stride));
+    const Constraints c = barPointConstraints(stride);
+    SolverOptions cg;
+    cg.linear = LinearSolver::CG;
+    cg.cg_tolerance = 1e-8;
+    const SolveResult a = solve(Objective(bar, Metric::LSD), c, bar.rest());
+    const SolveResult b = solve(Objective(bar, Metric::LSD), c, bar.rest(), cg);
+    for (const SolveResult* r : {&a, &b}) {
+      EXPECT_EQ(r->status, Status::Converged) << r->message;
+      EXPECT_LE(r->handle_error, 1e-6 * 4.0);
+      EXPECT_EQ(computeMetrics(bar, r->positions, Metric::LSD).inverted, 0);
+    }
+    EXPECT_EQ(b.linear_solver, "cg+coarse");
+    EXPECT_LE((a.positions - b.positions).cwiseAbs().maxCoeff(), 1e-4);
+  }
+}
+
+TEST(Solver, RoughPredictionsCutShortDoNotStallTheContinuation) {
+  // Issue 11, item 15: on a 256 x 128 UV sphere the loose CG of the predictions left the
+  // interior behind the handles, the flip bound cut the steps to under 1%, and the shrinking
+  // sub-steps (each restarted from the old path parameter, pulling the handles back) took 21
+  // iterations to reach the targets, or stalled as "unreachable". The same collapse on a
+  // 64 x 32 sphere with rougher predictions: unreachable after 32 iterations, handle error 0.76.
+  const test::SphereEdit e = test::sphereEdit(64, 32, 90.0);
+  SolverOptions opt;
+  opt.linear = LinearSolver::CG;
+  opt.cg_reach_tolerance = 0.3;
+  const SolveResult r = solve(Objective(e.mesh, Metric::LSD), e.constraints, e.mesh.rest(), opt);
   EXPECT_EQ(r.status, Status::Converged) << r.message;
-  EXPECT_LE(r.handle_error, 1e-6 * 4.0);
-  EXPECT_EQ(computeMetrics(bar, r.positions, Metric::LSD).inverted, 0);
+  EXPECT_LE(r.reach_iterations, 8);
+  EXPECT_LE(r.handle_error, 1e-9);
+  EXPECT_EQ(computeMetrics(e.mesh, r.positions, Metric::LSD).inverted, 0);
 }
 
 TEST(Solver, UnreachableTargetIsReportedNotInverted) {
