@@ -130,7 +130,7 @@ class FrozenReads:
     reading them costs far more than a frame's solve (Python loops over every vertex).
 
     Stopgap: the cached reads are swapped into operators/helpers only for the duration of
-    each gather() call on the main thread (`with reads:`); a gather(obj, start, reads=...)
+    each gather() call on the main thread (`with reads():`); a gather(obj, start, reads=...)
     parameter in operators.py would do without the swap."""
 
     def __init__(self):
@@ -241,6 +241,13 @@ class BakeRun:
             raise operators.UserError(f"{self.stopped}. Nothing was baked")
         frames = self.frames[:len(self.points)]
         writing = time.perf_counter()
+        if self.output == 'POINT_CACHE':  # first, so that a file that cannot be written
+            stored, absolute = self.path   # leaves the previous bake as it was
+            try:
+                animation_io.write_pc2(absolute, self.points, frames[0])
+            except OSError as error:
+                raise operators.UserError(f"Cannot write the point cache {absolute}: "
+                                          f"{error.strerror or error}") from None
         remove_bake(obj, self.prefix)
         if self.output == 'KEYS':
             digits = max(4, len(str(frames[-1])))
@@ -249,8 +256,6 @@ class BakeRun:
             animation_io.key_frames(obj, names, frames)
             what = f"{len(names)} shape keys '{names[0]}'..'{names[-1]}'"
         else:
-            stored, absolute = self.path
-            animation_io.write_pc2(absolute, self.points, frames[0])
             animation_io.attach_mesh_cache(self.context, obj, self.prefix, stored, frames[0])
             what = f"the point cache {absolute} (Mesh Cache modifier '{self.prefix}')"
         self._restore_frame()  # evaluates the new bake at the user's frame

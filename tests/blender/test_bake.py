@@ -186,6 +186,14 @@ def unreachable_frame(bar):
 def errors(bar):
     print("bake: errors")
     settings = bar.tetdeform_bake
+    kept = animation_io.owned_keys(bar, bake.DEFAULT_PREFIX)
+    settings.output, settings.cache_file = 'POINT_CACHE', "/proc/tetdeform/bar.pc2"
+    scene.activate(bar)
+    expect_error(bpy.ops.object.tetdeform_bake, "cannot write the point cache")
+    check(animation_io.owned_keys(bar, bake.DEFAULT_PREFIX) == kept
+          and not any(bar.data.shape_keys.key_blocks[name].mute for name in kept),
+          "the previous bake is left as it was")
+    settings.output = 'KEYS'
     settings.use_scene_range = False
     settings.frame_start, settings.frame_end = 10, 5
     expect_error(bpy.ops.object.tetdeform_bake, "empty")

@@ -33,12 +33,12 @@ def set_targets(obj, names, inbetweens):
     settings.inbetweens = inbetweens
 
 
-def reference(obj, shapes, inbetweens):
+def reference(obj, shapes, inbetweens, anchors=None):
     """The morph solved here: per sample the object-space points, every sample flip-free."""
     tet_mesh, embedding, _rest = operators.load_current_bind(obj)
     frame = operators._solve_frame(obj)
     mesh = frame.tet_mesh(tet_mesh)
-    problem = morph.MorphProblem(mesh, embedding, [frame.points(p) for p in shapes], None,
+    problem = morph.MorphProblem(mesh, embedding, [frame.points(p) for p in shapes], anchors,
                                  inbetweens, True, "lsd")
     outcome = problem.solve()
     check(outcome.complete, f"{len(problem.samples)} samples solved")
@@ -157,6 +157,20 @@ def to_object(bar, rest, twist):
     expect_error(bpy.ops.object.tetdeform_morph, "topology")
 
 
+def anchored(bar, rest, twist):
+    print("morph: anchors hold the bottom (which the twist leaves in place) in every sample")
+    set_targets(bar, [twist], inbetweens=3)
+    bar.tetdeform_morph.anchor_group = "Bottom"
+    scene.activate(bar)
+    bpy.ops.object.tetdeform_morph()
+    bottom = support.helpers.vertex_group_members(bar, "Bottom")
+    expected = reference(bar, [rest, positions(bar, twist)], 3, anchors=bottom)
+    check(max(np.abs(points[bottom] - rest[bottom]).max() for points in expected) < 1e-6,
+          "the anchored bottom stays in every sample")
+    slider_shows(bar, expected, "anchored")
+    bar.tetdeform_morph.anchor_group = ""
+
+
 def errors(bar):
     print("morph: errors")
     set_targets(bar, [], inbetweens=1)
@@ -188,6 +202,7 @@ bar, rest, twist, expected = bar_twist()
 bar = keyed_slider_plays(bar, expected)
 chain(bar, rest, twist)
 to_object(bar, rest, twist)
+anchored(bar, rest, twist)
 errors(bar)
 suzanne()
 print("test_morph: all passed")
