@@ -11,7 +11,7 @@ import numpy as np
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 from bpy.types import Operator, Panel, PropertyGroup
 
-from . import animation_io, helpers, operators, ui
+from . import animation_io, api, helpers, operators, ui
 
 DEFAULT_PREFIX = "TetDeform Bake"
 # Output AUTO writes a point cache past these: each shape key holds the whole mesh (12 bytes a
@@ -125,9 +125,10 @@ def _unreached(frame, result):
 
 class FrozenReads:
     """What gather() reads from the mesh (the stored bind checked against the vertices, the
-    vertex groups), read once per bake and reused for every frame: a bake changes only the
-    frame, so these cannot change meanwhile (the modal bake blocks edits), and on a dense mesh
-    reading them costs far more than a frame's solve (Python loops over every vertex).
+    vertex groups) and derives from them alone (the cage vertices the groups hold), read once
+    per bake and reused for every frame: a bake changes only the frame, so these cannot change
+    meanwhile (the modal bake blocks edits), and on a dense mesh reading them costs far more
+    than a frame's solve (Python loops over every vertex).
 
     Stopgap: the cached reads are swapped into operators/helpers only for the duration of
     each gather() call on the main thread (`with reads():`); a gather(obj, start, reads=...)
@@ -146,15 +147,21 @@ class FrozenReads:
 
     @contextlib.contextmanager
     def __call__(self):
-        originals = operators.load_current_bind, helpers.vertex_group_weights
+        originals = (operators.load_current_bind, helpers.vertex_group_weights,
+                     api._held_cage_vertices)
         operators.load_current_bind = self._cached(
             originals[0], lambda obj: ("bind", obj.as_pointer()))
         helpers.vertex_group_weights = self._cached(
             originals[1], lambda obj, name: ("group", obj.as_pointer(), name))
+        # The embedding is the cached bind's own object, so its id stays the same.
+        api._held_cage_vertices = self._cached(
+            originals[2], lambda embedding, groups: (
+                "held", id(embedding), tuple(np.asarray(g).tobytes() for g in groups)))
         try:
             yield
         finally:
-            operators.load_current_bind, helpers.vertex_group_weights = originals
+            (operators.load_current_bind, helpers.vertex_group_weights,
+             api._held_cage_vertices) = originals
 
 
 class BakeRun:

@@ -2,7 +2,7 @@
 point cache played by a Mesh Cache modifier. At every frame the evaluated mesh is the frame's
 solve (each from the frame before, 0 inverted tets); rebaking replaces the bake and leaves the
 user's keys and the mesh alone; a frame that cannot be reached stops the bake and keeps the
-frames before it; the bake survives saving and reloading."""
+frames before it; the bake survives saving and reloading; Suzanne in a voxel cage bakes too."""
 import os
 import sys
 import tempfile
@@ -32,10 +32,10 @@ def animated_bar():
     return bar
 
 
-def reference_frames(bar):
+def reference_frames(bar, frames_=FRAMES):
     """The chain of solves a bake makes, solved here one by one: object points per frame."""
     frames, previous = [], None
-    for frame in FRAMES:
+    for frame in frames_:
         bpy.context.scene.frame_set(frame)
         result = operators.gather(bar, start=previous).solve()
         assert result.ok and result.stats["inverted"] == 0, result.stats
@@ -52,9 +52,9 @@ def check_flip_free(result):
     assert quality["inverted"] == 0 and quality["min_det"] > 0, quality
 
 
-def check_playback(bar, reference, what):
+def check_playback(bar, reference, what, frames=FRAMES):
     worst = 0.0
-    for frame, expected in zip(FRAMES, reference):
+    for frame, expected in zip(frames, reference):
         bpy.context.scene.frame_set(frame)
         worst = max(worst, np.abs(animation_io.evaluated_positions(bpy.context, bar)
                                   - expected).max())
@@ -209,6 +209,23 @@ def errors(bar):
     check(bar.data.shape_keys.key_blocks.keys() == ["Basis", "Mine"], "nothing was written")
 
 
+def suzanne_in_a_cage():
+    print("bake: Suzanne in a voxel cage, the ear keyed over 6 frames")
+    scene.clear_scene()
+    suzanne, empty = scene.suzanne_scene()
+    start = empty.location.z
+    frames = list(range(1, 7))
+    for number, frame in enumerate(frames):  # the turned ear rises a little more each frame
+        empty.location.z = start + 0.05 * number
+        empty.keyframe_insert("location", frame=frame)
+    bpy.context.scene.frame_start, bpy.context.scene.frame_end = frames[0], frames[-1]
+    reference = reference_frames(suzanne, frames)
+    scene.activate(suzanne)
+    suzanne.tetdeform_bake.output = 'KEYS'
+    bpy.ops.object.tetdeform_bake()
+    check_playback(suzanne, reference, "cage bind", frames)
+
+
 bar = animated_bar()
 rest = positions(bar)
 reference = reference_frames(bar)
@@ -219,4 +236,5 @@ bar = save_reload(reference)
 cancelled(bar)
 unreachable_frame(bar)
 errors(bar)
+suzanne_in_a_cage()
 print("test_bake: all passed")
