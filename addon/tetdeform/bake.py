@@ -82,9 +82,9 @@ def remove_bake(obj, prefix):
 
 
 def _pause_bake(obj, prefix):
-    """Switches off the previous bake's Mesh Cache modifier and keys while baking anew: each
-    frame change would evaluate them on the whole mesh, only to be replaced. Returns what to
-    switch back on if the bake is cancelled."""
+    """Switches off the previous bake while baking anew: its Mesh Cache modifier, its keys, and
+    the shape keys' action (with hundreds of dense keys, every frame change re-evaluated it and
+    copied the whole Key datablock). Returns what _resume_bake switches back on."""
     paused = []
     modifier = obj.modifiers.get(prefix)
     if modifier is not None and modifier.type == 'MESH_CACHE' and modifier.show_viewport:
@@ -95,15 +95,21 @@ def _pause_bake(obj, prefix):
         if not keys.key_blocks[name].mute:
             keys.key_blocks[name].mute = True
             paused.append(("key", name))
+    if keys is not None and keys.animation_data is not None and keys.animation_data.action:
+        paused.append(("action", keys.animation_data.action))
+        keys.animation_data.action = None
     return paused
 
 
 def _resume_bake(obj, paused):
-    for kind, name in paused:
-        if kind == "modifier" and name in obj.modifiers:
-            obj.modifiers[name].show_viewport = True
-        elif kind == "key" and obj.data.shape_keys and name in obj.data.shape_keys.key_blocks:
-            obj.data.shape_keys.key_blocks[name].mute = False
+    keys = obj.data.shape_keys
+    for kind, what in paused:
+        if kind == "modifier" and what in obj.modifiers:
+            obj.modifiers[what].show_viewport = True
+        elif kind == "key" and keys is not None and what in keys.key_blocks:
+            keys.key_blocks[what].mute = False
+        elif kind == "action" and keys is not None and keys.animation_data is not None:
+            keys.animation_data.action = what
 
 
 def _unreached(frame, result):
@@ -248,6 +254,8 @@ class BakeRun:
             raise operators.UserError(f"{self.stopped}. Nothing was baked")
         frames = self.frames[:len(self.points)]
         writing = time.perf_counter()
+        _resume_bake(obj, self._paused)  # what remove_bake does not remove stays as it was
+        self._paused = []
         if self.output == 'POINT_CACHE':  # first, so that a file that cannot be written
             stored, absolute = self.path   # leaves the previous bake as it was
             try:
