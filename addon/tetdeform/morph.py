@@ -8,7 +8,6 @@ bind, then td.morph_sequence) and written as shape keys '<name> 001'.. relative 
 is driven by the object's custom property '<name>' (0..1) through a hat function of simple
 expressions, so neighbouring in-betweens crossfade linearly and at each sample value the mesh
 is exactly that solved in-between. Settings: Object.tetdeform_morph."""
-import sys
 import time
 
 import bpy
@@ -17,15 +16,9 @@ from bpy.props import (CollectionProperty, EnumProperty, FloatProperty, IntPrope
                        PointerProperty, StringProperty, BoolProperty)
 from bpy.types import Operator, Panel, PropertyGroup, UIList
 
-from . import animation_io, helpers, operators, ui
+from . import animation_io, api, helpers, operators, shapes, ui
 
 DEFAULT_NAME = "TetDeform Morph"
-
-
-def _td():
-    """The package's API (compatible_state, fit_cage, morph_sequence, metrics), looked up when
-    used so that it does not matter which of its modules defines them."""
-    return sys.modules[__package__]
 
 
 class TetDeformMorphTarget(PropertyGroup):
@@ -66,14 +59,6 @@ class TetDeformMorphSettings(PropertyGroup):
 
 # --- the shapes ------------------------------------------------------------------------------
 
-def _topology(mesh):
-    loops = np.empty(len(mesh.loops), dtype=np.int32)
-    mesh.loops.foreach_get("vertex_index", loops)
-    starts = np.empty(len(mesh.polygons), dtype=np.int32)
-    mesh.polygons.foreach_get("loop_start", starts)
-    return len(mesh.vertices), loops, starts
-
-
 def _key(obj, name, role):
     keys = obj.data.shape_keys
     key = keys.key_blocks.get(name) if keys is not None else None
@@ -95,15 +80,8 @@ def _target_shape(obj, target, number):
     if other == obj:
         raise operators.UserError(f"To {number} is '{obj.name}' itself: pick a shape key of it, "
                                   "or another object")
-    count, loops, starts = _topology(obj.data)
-    other_count, other_loops, other_starts = _topology(other.data)
-    if (count != other_count or not np.array_equal(loops, other_loops)
-            or not np.array_equal(starts, other_starts)):
-        raise operators.UserError(
-            f"The topology of '{other.name}' differs from that of '{obj.name}' ({other_count} "
-            f"against {count} vertices, {len(other_starts)} against {len(starts)} faces, or "
-            "faces through other vertices): a To object must be a copy of the mesh with only "
-            "its vertices moved")
+    shapes.check_same_topology(obj, other, "a To object must be a copy of the mesh with only "
+                               "its vertices moved")
     return f"the object '{other.name}'", helpers.vertex_positions(other.data)
 
 
@@ -112,10 +90,10 @@ def surface_shapes(obj, rest):
     settings = obj.tetdeform_morph
     keys = obj.data.shape_keys
     if settings.from_key and (keys is None or settings.from_key != keys.reference_key.name):
-        shapes = [(f"the key '{settings.from_key}'",
+        chain = [(f"the key '{settings.from_key}'",
                    helpers.shape_key_positions(_key(obj, settings.from_key, "From")))]
     else:
-        shapes = [("Basis", rest)]
+        chain = [("Basis", rest)]
     if len(settings.targets) == 0:
         raise operators.UserError("No To shape: add a shape key (or an object of the same "
                                   "topology) to morph to")
@@ -124,14 +102,14 @@ def surface_shapes(obj, rest):
         if target.kind == 'KEY' and target.shape_key in own:
             raise operators.UserError(f"To {number} is the morph's own in-between "
                                       f"'{target.shape_key}': pick a key of your own")
-        shapes.append(_target_shape(obj, target, number))
-    for label, points in shapes:
+        chain.append(_target_shape(obj, target, number))
+    for label, points in chain:
         operators._check_finite(obj, points, label)
-    for (label_a, a), (label_b, b) in zip(shapes, shapes[1:]):
+    for (label_a, a), (label_b, b) in zip(chain, chain[1:]):
         if np.array_equal(a, b):
             raise operators.UserError(f"{label_a[:1].upper() + label_a[1:]} and {label_b} are "
                                       "the same shape: nothing to morph")
-    return shapes
+    return chain
 
 
 def _anchor_vertices(obj, embedding, name):
@@ -165,21 +143,13 @@ class MorphProblem:
         """Tet states and, under a cage, the residual (#P, 3) of each fitted state."""
         states, residuals = [], []
         for number, (label, surface) in enumerate(zip(self.labels, self.surfaces)):
-            try:
-                if number == 0 and self.from_basis:
-                    states.append(self.mesh.vertices.copy())
-                    residuals.append(np.zeros_like(surface))
-                elif self.embedding is None:
-                    states.append(_td().compatible_state(self.mesh, surface,
-                                                         metric=self.metric).positions)
-                    residuals.append(np.zeros_like(surface))
-                else:
-                    fit = _td().fit_cage(self.mesh, self.embedding, surface, metric=self.metric)
-                    states.append(fit.positions)
-                    residuals.append(np.asarray(fit.residual))
-            except ValueError as error:
-                raise operators.UserError(f"No flip-free tets fill {label}: {error}. Does the "
-                                          "shape intersect itself? Nothing was changed") from None
+            if number == 0 and self.from_basis:
+                state, residual = self.mesh.vertices.copy(), np.zeros_like(surface)
+            else:
+                state, residual = shapes.tet_state(self.mesh, self.embedding, surface, label,
+                                                   self.metric)
+            states.append(state)
+            residuals.append(residual)
         return states, residuals
 
     def solve(self, progress=None, cancel=None):
@@ -187,8 +157,8 @@ class MorphProblem:
         states, residuals = self._states()
         report = (None if progress is None else
                   (lambda done, _total: progress(done, 0.0) is not False))
-        sequence = _td().morph_sequence(self.mesh, states, self.samples, anchors=self.anchors,
-                                        progress=report, cancel=cancel, metric=self.metric)
+        sequence = api.morph_sequence(self.mesh, states, self.samples, anchors=self.anchors,
+                                      progress=report, cancel=cancel, metric=self.metric)
         return MorphOutcome(self, states, residuals, sequence, time.perf_counter() - started)
 
 
@@ -196,7 +166,7 @@ class MorphOutcome:
     def __init__(self, problem, states, residuals, sequence, seconds):
         self.problem, self.states, self.residuals = problem, states, residuals
         self.sequence, self.seconds = sequence, seconds
-        self.quality = [_td().metrics(problem.mesh, p, problem.metric) for p in sequence.positions]
+        self.quality = [api.metrics(problem.mesh, p, problem.metric) for p in sequence.positions]
 
     @property
     def complete(self):
@@ -233,12 +203,12 @@ class MorphRun:
         object_mesh, embedding, rest = operators.load_current_bind(obj)
         self.frame = operators._solve_frame(obj)
         mesh = self.frame.tet_mesh(object_mesh)
-        shapes = surface_shapes(obj, rest)
+        chain = surface_shapes(obj, rest)
         anchors = (_anchor_vertices(obj, embedding, settings.anchor_group)
                    if settings.anchor_group else None)
-        self.labels = [label for label, _ in shapes]
-        self.problem = MorphProblem(mesh, embedding, [self.frame.points(p) for _, p in shapes],
-                                    anchors, settings.inbetweens, shapes[0][0] == "Basis",
+        self.labels = [label for label, _ in chain]
+        self.problem = MorphProblem(mesh, embedding, [self.frame.points(p) for _, p in chain],
+                                    anchors, settings.inbetweens, chain[0][0] == "Basis",
                                     "lsd", self.labels)
         self.object_name = obj.name
         self.total = len(self.problem.samples)
