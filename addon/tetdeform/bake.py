@@ -11,7 +11,7 @@ import numpy as np
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 from bpy.types import Operator, Panel, PropertyGroup
 
-from . import animation_io, helpers, operators, ui
+from . import animation_io, api, helpers, operators, ui
 
 DEFAULT_PREFIX = "TetDeform Bake"
 # Output AUTO writes a point cache past these: each shape key holds the whole mesh (12 bytes a
@@ -82,9 +82,9 @@ def remove_bake(obj, prefix):
 
 
 def _pause_bake(obj, prefix):
-    """Switches off the previous bake's Mesh Cache modifier and keys while baking anew: each
-    frame change would evaluate them on the whole mesh, only to be replaced. Returns what to
-    switch back on if the bake is cancelled."""
+    """Switches off the previous bake while baking anew: its Mesh Cache modifier, its keys, and
+    the shape keys' action (with hundreds of dense keys, every frame change re-evaluated it and
+    copied the whole Key datablock). Returns what _resume_bake switches back on."""
     paused = []
     modifier = obj.modifiers.get(prefix)
     if modifier is not None and modifier.type == 'MESH_CACHE' and modifier.show_viewport:
@@ -95,15 +95,21 @@ def _pause_bake(obj, prefix):
         if not keys.key_blocks[name].mute:
             keys.key_blocks[name].mute = True
             paused.append(("key", name))
+    if keys is not None and keys.animation_data is not None and keys.animation_data.action:
+        paused.append(("action", keys.animation_data.action))
+        keys.animation_data.action = None
     return paused
 
 
 def _resume_bake(obj, paused):
-    for kind, name in paused:
-        if kind == "modifier" and name in obj.modifiers:
-            obj.modifiers[name].show_viewport = True
-        elif kind == "key" and obj.data.shape_keys and name in obj.data.shape_keys.key_blocks:
-            obj.data.shape_keys.key_blocks[name].mute = False
+    keys = obj.data.shape_keys
+    for kind, what in paused:
+        if kind == "modifier" and what in obj.modifiers:
+            obj.modifiers[what].show_viewport = True
+        elif kind == "key" and keys is not None and what in keys.key_blocks:
+            keys.key_blocks[what].mute = False
+        elif kind == "action" and keys is not None and keys.animation_data is not None:
+            keys.animation_data.action = what
 
 
 def _unreached(frame, result):
@@ -125,12 +131,13 @@ def _unreached(frame, result):
 
 class FrozenReads:
     """What gather() reads from the mesh (the stored bind checked against the vertices, the
-    vertex groups), read once per bake and reused for every frame: a bake changes only the
-    frame, so these cannot change meanwhile (the modal bake blocks edits), and on a dense mesh
-    reading them costs far more than a frame's solve (Python loops over every vertex).
+    vertex groups) and derives from them alone (the cage vertices the groups hold), read once
+    per bake and reused for every frame: a bake changes only the frame, so these cannot change
+    meanwhile (the modal bake blocks edits), and on a dense mesh reading them costs far more
+    than a frame's solve (Python loops over every vertex).
 
     Stopgap: the cached reads are swapped into operators/helpers only for the duration of
-    each gather() call on the main thread (`with reads:`); a gather(obj, start, reads=...)
+    each gather() call on the main thread (`with reads():`); a gather(obj, start, reads=...)
     parameter in operators.py would do without the swap."""
 
     def __init__(self):
@@ -146,15 +153,21 @@ class FrozenReads:
 
     @contextlib.contextmanager
     def __call__(self):
-        originals = operators.load_current_bind, helpers.vertex_group_weights
+        originals = (operators.load_current_bind, helpers.vertex_group_weights,
+                     api._held_cage_vertices)
         operators.load_current_bind = self._cached(
             originals[0], lambda obj: ("bind", obj.as_pointer()))
         helpers.vertex_group_weights = self._cached(
             originals[1], lambda obj, name: ("group", obj.as_pointer(), name))
+        # The embedding is the cached bind's own object, so its id stays the same.
+        api._held_cage_vertices = self._cached(
+            originals[2], lambda embedding, groups: (
+                "held", id(embedding), tuple(np.asarray(g).tobytes() for g in groups)))
         try:
             yield
         finally:
-            operators.load_current_bind, helpers.vertex_group_weights = originals
+            (operators.load_current_bind, helpers.vertex_group_weights,
+             api._held_cage_vertices) = originals
 
 
 class BakeRun:
@@ -241,6 +254,15 @@ class BakeRun:
             raise operators.UserError(f"{self.stopped}. Nothing was baked")
         frames = self.frames[:len(self.points)]
         writing = time.perf_counter()
+        _resume_bake(obj, self._paused)  # what remove_bake does not remove stays as it was
+        self._paused = []
+        if self.output == 'POINT_CACHE':  # first, so that a file that cannot be written
+            stored, absolute = self.path   # leaves the previous bake as it was
+            try:
+                animation_io.write_pc2(absolute, self.points, frames[0])
+            except OSError as error:
+                raise operators.UserError(f"Cannot write the point cache {absolute}: "
+                                          f"{error.strerror or error}") from None
         remove_bake(obj, self.prefix)
         if self.output == 'KEYS':
             digits = max(4, len(str(frames[-1])))
@@ -249,8 +271,6 @@ class BakeRun:
             animation_io.key_frames(obj, names, frames)
             what = f"{len(names)} shape keys '{names[0]}'..'{names[-1]}'"
         else:
-            stored, absolute = self.path
-            animation_io.write_pc2(absolute, self.points, frames[0])
             animation_io.attach_mesh_cache(self.context, obj, self.prefix, stored, frames[0])
             what = f"the point cache {absolute} (Mesh Cache modifier '{self.prefix}')"
         self._restore_frame()  # evaluates the new bake at the user's frame
