@@ -10,7 +10,6 @@ in the scene (a body and its clothing, a base mesh and a sculpted variant); the 
 vertices follow the source's deformation through the source's tets, and each target tet takes
 the gradient of that map (td.transfer). The results are target shape keys named as the
 source's; the mesh itself is never changed."""
-import sys
 import time
 
 import bpy
@@ -18,11 +17,7 @@ import numpy as np
 from bpy.props import BoolProperty, EnumProperty, IntProperty, PointerProperty, StringProperty
 from bpy.types import Operator, Panel, PropertyGroup
 
-from . import animation_io, helpers, morph, operators, shapes, ui
-
-
-def _td():
-    return sys.modules[__package__]
+from . import animation_io, api, helpers, operators, shapes, ui
 
 
 class TetDeformTransferSettings(PropertyGroup):
@@ -70,7 +65,7 @@ class Side:
         except operators.UserError as error:
             raise operators.UserError(f"The {role} '{obj.name}': {error}") from None
         side = cls(obj, embedding)
-        side.mesh = _td().TetMesh(side.world(object_mesh.vertices), object_mesh.tets,
+        side.mesh = api.TetMesh(side.world(object_mesh.vertices), object_mesh.tets,
                                   object_mesh.num_surface_vertices)
         return side
 
@@ -140,7 +135,7 @@ class TransferProblem:
     def solve(self, progress=None, cancel=None):
         deformed, _residual = shapes.tet_state(self.source.mesh, self.source.embedding,
                                                self.key_surface, f"the key '{self.key_name}'")
-        result = _td().transfer(self.source.mesh, deformed, self.target.mesh,
+        result = api.transfer(self.source.mesh, deformed, self.target.mesh,
                                 anchors=self.anchors, correspondence=self.correspondence,
                                 cancel=cancel)
         if progress is not None:
@@ -165,7 +160,7 @@ class TransferRun:
             self.target = Side.bound(obj, "target")
         anchors = None
         if obj.tetdeform.anchor_group:
-            anchors = morph._anchor_vertices(obj, self.target.embedding,
+            anchors = shapes.anchor_vertices(obj, self.target.embedding,
                                              obj.tetdeform.anchor_group)
         self.problems = [TransferProblem(self.source, self.target, name,
                                          self.source.world(points), anchors, self.correspondence)
@@ -188,7 +183,7 @@ class TransferRun:
         target = Side(obj)
         filled, _ = shapes.tet_state(self.source.mesh, None, target.world(rest),
                                      f"'{obj.name}' with the tets of '{source_obj.name}'")
-        target.mesh = _td().TetMesh(filled, self.source.mesh.tets,
+        target.mesh = api.TetMesh(filled, self.source.mesh.tets,
                                     self.source.mesh.num_surface_vertices)
         return target
 

@@ -112,17 +112,6 @@ def surface_shapes(obj, rest):
     return chain
 
 
-def _anchor_vertices(obj, embedding, name):
-    """Tet vertices held by the anchor group: its vertices (mesh bind) or the cage vertices of
-    the tets holding them (cage bind)."""
-    members, weights = operators._group_members(obj, name, "anchor")
-    members = members[weights >= operators.ANCHOR_WEIGHT]
-    if embedding is None:
-        return members
-    vertices, bary = embedding.points(members)
-    return np.unique(vertices[bary > 0]).astype(np.int32)
-
-
 # --- the solve (worker thread) ------------------------------------------------------------
 
 class MorphProblem:
@@ -204,7 +193,7 @@ class MorphRun:
         self.frame = operators._solve_frame(obj)
         mesh = self.frame.tet_mesh(object_mesh)
         chain = surface_shapes(obj, rest)
-        anchors = (_anchor_vertices(obj, embedding, settings.anchor_group)
+        anchors = (shapes.anchor_vertices(obj, embedding, settings.anchor_group)
                    if settings.anchor_group else None)
         self.labels = [label for label, _ in chain]
         self.problem = MorphProblem(mesh, embedding, [self.frame.points(p) for _, p in chain],

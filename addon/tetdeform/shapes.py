@@ -1,15 +1,10 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Shapes given as surfaces (shape keys, objects of the same topology) made into tet states of a
 bind: the compatible-target step the morph and the transfer share."""
-import sys
 
 import numpy as np
 
-from . import operators
-
-
-def _td():
-    return sys.modules[__package__]
+from . import api, operators
 
 
 def topology(mesh):
@@ -40,10 +35,21 @@ def tet_state(mesh, embedding, surface, label, metric="lsd"):
     (td.fit_cage; residual what the fit leaves)."""
     try:
         if embedding is None:
-            return (_td().compatible_state(mesh, surface, metric=metric).positions,
+            return (api.compatible_state(mesh, surface, metric=metric).positions,
                     np.zeros_like(surface))
-        fit = _td().fit_cage(mesh, embedding, surface, metric=metric)
+        fit = api.fit_cage(mesh, embedding, surface, metric=metric)
         return fit.positions, np.asarray(fit.residual)
     except ValueError as error:
         raise operators.UserError(f"No flip-free tets fill {label}: {error}. Does the shape "
                                   "intersect itself? Nothing was changed") from None
+
+
+def anchor_vertices(obj, embedding, name):
+    """Tet vertices held by the anchor group: its vertices (mesh bind) or the cage vertices of
+    the tets holding them (cage bind)."""
+    members, weights = operators._group_members(obj, name, "anchor")
+    members = members[weights >= operators.ANCHOR_WEIGHT]
+    if embedding is None:
+        return members
+    vertices, bary = embedding.points(members)
+    return np.unique(vertices[bary > 0]).astype(np.int32)
