@@ -10,6 +10,7 @@ in the scene (a body and its clothing, a base mesh and a sculpted variant); the 
 vertices follow the source's deformation through the source's tets, and each target tet takes
 the gradient of that map (td.transfer). The results are target shape keys named as the
 source's; the mesh itself is never changed."""
+import os
 import time
 
 import bpy
@@ -34,6 +35,11 @@ class TetDeformTransferSettings(PropertyGroup):
                ('OVERLAP', "Overlap",
                 "Any two bound objects overlapping in the scene: each target tet takes the "
                 "deformation of the source where it lies")))
+    point_caches: BoolProperty(
+        name="Point Caches", default=True,
+        description="With all keys, also transfer the source's PC2 point caches (Mesh Cache "
+                    "modifiers, e.g. a baked sequence) frame by frame, into point caches of "
+                    "this object beside the source's")
     # --- the last transfer, shown in the panel ---
     has_stats: BoolProperty(default=False)
     stat_keys: IntProperty(name="Keys")
@@ -115,10 +121,40 @@ def _source_keys(source, name):
         operators._check_finite(source, positions, f"the shape key '{key.name}'")
         if not np.array_equal(positions, rest):
             found.append((key.name, positions))
-    if not found:
-        raise operators.UserError(f"No shape key of '{source.name}' moves it: nothing to "
-                                  "transfer")
     return found
+
+
+class SourceCache:
+    """A PC2 point cache a Mesh Cache modifier of the source plays (a baked sequence)."""
+
+    def __init__(self, modifier, path, start, rate, frames):
+        self.modifier, self.path, self.start, self.rate = modifier, path, start, rate
+        self.frames = frames  # (#samples, #V, 3) object space
+
+    def target_path(self, target_name):
+        folder = os.path.dirname(self.path)
+        return os.path.join(folder, f"{bpy.path.clean_name(target_name)} {self.modifier}.pc2")
+
+
+def _source_caches(source):
+    """The point caches of the source's Mesh Cache modifiers (PC2 files that exist and fit)."""
+    caches = []
+    for modifier in source.modifiers:
+        if modifier.type != 'MESH_CACHE' or modifier.cache_format != 'PC2':
+            continue
+        path = bpy.path.abspath(modifier.filepath)
+        if not os.path.isfile(path):
+            continue
+        try:
+            start, rate, frames = animation_io.read_pc2(path)
+        except (OSError, ValueError) as error:
+            raise operators.UserError(f"The point cache of '{source.name}' ({modifier.name}) "
+                                      f"cannot be read: {error}") from None
+        if frames.shape[1] != len(source.data.vertices):
+            raise operators.UserError(f"The point cache {path} has {frames.shape[1]} points, "
+                                      f"'{source.name}' {len(source.data.vertices)} vertices")
+        caches.append(SourceCache(modifier.name, path, start, rate, frames))
+    return caches
 
 
 # --- the solve (worker thread) ------------------------------------------------------------
@@ -127,14 +163,14 @@ class TransferProblem:
     """One source key transferred; gathered on the main thread, solve() runs on the worker
     (through operators.SolveJob) and touches no bpy data."""
 
-    def __init__(self, source, target, key_name, key_surface, anchors, correspondence):
+    def __init__(self, source, target, label, surface, anchors, correspondence):
         self.source, self.target = source, target
-        self.key_name, self.key_surface = key_name, key_surface
+        self.label, self.surface = label, surface
         self.anchors, self.correspondence = anchors, correspondence
 
     def solve(self, progress=None, cancel=None):
         deformed, _residual = shapes.tet_state(self.source.mesh, self.source.embedding,
-                                               self.key_surface, f"the key '{self.key_name}'")
+                                               self.surface, self.label)
         result = api.transfer(self.source.mesh, deformed, self.target.mesh,
                                 anchors=self.anchors, correspondence=self.correspondence,
                                 cancel=cancel)
@@ -152,6 +188,11 @@ class TransferRun:
         settings = obj.tetdeform_transfer
         source_obj = _source(obj)
         keys = _source_keys(source_obj, settings.shape_key)
+        self.caches = [] if settings.shape_key or not settings.point_caches else \
+            _source_caches(source_obj)
+        if not keys and not self.caches:
+            raise operators.UserError(f"No shape key of '{source_obj.name}' moves it, and it "
+                                      "plays no point cache: nothing to transfer")
         self.source = Side.bound(source_obj, "source")
         self.correspondence = settings.correspondence.lower()
         if settings.correspondence == 'COMPATIBLE':
@@ -162,9 +203,14 @@ class TransferRun:
         if obj.tetdeform.anchor_group:
             anchors = shapes.anchor_vertices(obj, self.target.embedding,
                                              obj.tetdeform.anchor_group)
-        self.problems = [TransferProblem(self.source, self.target, name,
+        shapes_to_do = [(f"the key '{name}'", points) for name, points in keys]
+        for cache in self.caches:
+            shapes_to_do += [(f"frame {cache.start + i * cache.rate:g} of {cache.modifier}", points)
+                             for i, points in enumerate(cache.frames)]
+        self.key_names = [name for name, _ in keys]
+        self.problems = [TransferProblem(self.source, self.target, label,
                                          self.source.world(points), anchors, self.correspondence)
-                         for name, points in keys]
+                         for label, points in shapes_to_do]
         self.object_name = obj.name
         self.total = len(self.problems)
         self.results = []
@@ -200,7 +246,8 @@ class TransferRun:
     def accept(self, result):
         problem = self.problems[len(self.results)]
         if not result.ok:
-            raise operators.UserError(f"The key '{problem.key_name}' could not be transferred "
+            raise operators.UserError(f"{problem.label[:1].upper() + problem.label[1:]} could not "
+                                      "be transferred "
                                       f"without inverting a tet ({result.stats['message']}); "
                                       "nothing was changed")
         if result.stats["unmatched"] == self.target.mesh.num_tets:
@@ -216,26 +263,44 @@ class TransferRun:
         obj = bpy.data.objects.get(self.object_name)
         if obj is None:
             raise operators.UserError(f"'{self.object_name}' was deleted during the transfer")
-        names = [p.key_name for p in self.problems]
+        names = self.key_names
         points = [self.target.object_points(r.positions) for r in self.results]
-        animation_io.remove_keys(obj, [n for n in names if obj.data.shape_keys and
-                                       n in obj.data.shape_keys.key_blocks])
-        animation_io.add_keys(obj, names, points)
-        source = bpy.data.objects.get(self.source.name)
-        animated = animation_io.copy_key_animation(source, obj, names) if source else 0
+        reports = []
+        if names:
+            animation_io.remove_keys(obj, [n for n in names if obj.data.shape_keys and
+                                           n in obj.data.shape_keys.key_blocks])
+            animation_io.add_keys(obj, names, points[:len(names)])
+            source = bpy.data.objects.get(self.source.name)
+            animated = animation_io.copy_key_animation(source, obj, names) if source else 0
+            reports.append(('INFO', f"Transferred {len(names)} key(s) from '{self.source.name}' "
+                                    f"to '{obj.name}': {', '.join(names)}"))
+            if animated:
+                reports.append(('INFO', f"{animated} key(s) keyed as in the source (a baked "
+                                        "sequence plays on the target too)"))
+        done = len(names)
+        for cache in self.caches:
+            frames = points[done:done + len(cache.frames)]
+            done += len(cache.frames)
+            path = cache.target_path(obj.name)
+            try:
+                animation_io.write_pc2(path, frames, cache.start, cache.rate)
+            except OSError as error:
+                raise operators.UserError(f"Cannot write the point cache {path}: "
+                                          f"{error.strerror}") from None
+            animation_io.attach_mesh_cache(bpy.context, obj, cache.modifier, path,
+                                           int(round(cache.start)))
+            reports.append(('INFO', f"Transferred the point cache {cache.modifier} "
+                                    f"({len(frames)} frames) into {path}"))
         obj.data.update()
         settings = obj.tetdeform_transfer
         settings.has_stats = True
-        settings.stat_keys = len(self.results)
+        settings.stat_keys = len(names)
         settings.stat_seconds = f"{time.perf_counter() - self._started:.2f} s"
         settings.stat_tets = self.target.mesh.num_tets
         settings.stat_unmatched = max(r.stats["unmatched"] for r in self.results)
-        settings.stat_volume = ", ".join(f"{r.stats['volume_ratio']:.3f}" for r in self.results)
-        reports = [('INFO', f"Transferred {len(names)} key(s) from '{self.source.name}' to "
-                            f"'{obj.name}': {', '.join(names)}")]
-        if animated:
-            reports.append(('INFO', f"{animated} key(s) keyed as in the source (a baked "
-                                    "sequence plays on the target too)"))
+        ratios = [r.stats["volume_ratio"] for r in self.results]
+        settings.stat_volume = (", ".join(f"{v:.3f}" for v in ratios) if len(ratios) <= 3
+                                else f"{min(ratios):.3f} to {max(ratios):.3f}")
         if settings.stat_unmatched:
             reports.append(('WARNING', f"{settings.stat_unmatched} of {settings.stat_tets} target "
                                        "tets reach outside the source and follow it by "
@@ -269,6 +334,8 @@ class VIEW3D_PT_tetdeform_transfer(ui._Sidebar, Panel):
             ui._labelled(layout, "Key", settings, "shape_key",
                          (source.data.shape_keys, "key_blocks"))
         ui._labelled(layout, "Match", settings, "correspondence")
+        if not settings.shape_key:
+            layout.prop(settings, "point_caches")
         layout.operator("object.tetdeform_transfer", icon='SHAPEKEY_DATA')
         if settings.has_stats:
             animation_io.draw_figures(layout, [

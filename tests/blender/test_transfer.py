@@ -5,6 +5,7 @@ are relative to Basis; the target's mesh and Basis and the source are never chan
 import math
 import os
 import sys
+import tempfile
 
 import bpy
 import numpy as np
@@ -14,6 +15,7 @@ import support  # noqa: E402
 from support import addon, check, expect_error, operators, positions, scene  # noqa: E402
 
 transfer = bpy.ops.object.tetdeform_transfer
+TMP = tempfile.mkdtemp(prefix="tetdeform_transfer_")
 
 
 def bar_with_keys():
@@ -116,6 +118,26 @@ def all_keys(source):
     return target
 
 
+def point_cache(source):
+    print("transfer: a source's point cache (a baked sequence) frame by frame")
+    rest = positions(source)
+    frames = [rest, positions(source, "Bend"), positions(source, "Twist")]
+    path = os.path.join(TMP, "source.pc2")
+    addon.animation_io.write_pc2(path, frames, 1)
+    addon.animation_io.attach_mesh_cache(bpy.context, source, "Baked", path, 1)
+    target = proportioned_copy(source, "Cache Target", 1.2)
+    target.tetdeform_transfer.source = source
+    transfer()
+    modifier = target.modifiers.get("Baked")
+    check(modifier is not None and modifier.type == 'MESH_CACHE', "the target plays a Mesh Cache")
+    _start, _rate, written = addon.animation_io.read_pc2(bpy.path.abspath(modifier.filepath))
+    check(written.shape == (3, len(rest), 3), "with the source's 3 frames")
+    check(np.abs(written[1] - positions(target, "Bend")).max() < 1e-5 and
+          np.abs(written[2] - positions(target, "Twist")).max() < 1e-5,
+          "each frame is the transfer of the source's frame (as the keys are)")
+    source.modifiers.remove(source.modifiers["Baked"])
+
+
 def overlap():
     print("transfer: Suzanne's key (voxel cage) to a subdivided Suzanne by overlap")
     scene.clear_scene()
@@ -175,6 +197,7 @@ def errors(suzanne, dense):
 
 source = compatible()
 all_keys(source)
+point_cache(source)
 suzanne, dense = overlap()
 errors(suzanne, dense)
 print("test_transfer: all passed")
