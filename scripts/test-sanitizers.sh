@@ -17,10 +17,14 @@ cmake --build build-asan --parallel "$(nproc)"
 cp addon/tetdeform/*.py "$package/"
 
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+export LSAN_OPTIONS="suppressions=$PWD/tests/sanitizers/lsan.supp"
 echo "== native tests under ASan + UBSan =="
 ASAN_OPTIONS="detect_leaks=1:abort_on_error=1" \
   ctest --test-dir build-asan --output-on-failure -j "$(nproc)"
 echo "== pytest against the ASan + UBSan module =="
-# CPython itself is not built with ASan: its own allocations are not checked for leaks.
-ASAN_OPTIONS="detect_leaks=0:abort_on_error=1" LD_PRELOAD="$(g++ -print-file-name=libasan.so)" \
+# CPython itself is not built with ASan: its own allocations are not checked for leaks. The
+# interpreter does not link libstdc++, so it is preloaded too: the ASan runtime must find the real
+# __cxa_throw at start-up to intercept C++ exceptions (pybind11 throws them).
+preload="$(g++ -print-file-name=libasan.so) $(g++ -print-file-name=libstdc++.so)"
+ASAN_OPTIONS="detect_leaks=0:abort_on_error=1" LD_PRELOAD="$preload" \
   PYTHONPATH="$PWD/build-asan/python" "$PYTHON" -m pytest -q -p no:cacheprovider tests/python

@@ -26,4 +26,6 @@ if compgen -G "tests/blender/test_*.py" >/dev/null; then
 fi
 echo "== zip install on a machine without TetGen and SuiteSparse (mount namespace) =="
 bash tests/install/zip_install.sh
+echo "== native and Python suites under ASan + UBSan =="
+bash scripts/test-sanitizers.sh
 echo "all test suites passed"

@@ -56,7 +56,7 @@ double flipBound(const Mat3& D, const Mat3& E, double limit) {
   int nk = 0;
   for (int i = 0; i < ns; ++i)
     if (stationary[i] > 0.0 && stationary[i] < limit) knots[nk++] = stationary[i];
-  std::sort(knots.begin(), knots.begin() + nk);
+  if (nk == 2 && knots[1] < knots[0]) std::swap(knots[0], knots[1]);  // at most two roots
   knots[nk++] = limit;
   double lo = 0.0;
   for (int i = 0; i < nk; ++i) {

@@ -68,7 +68,8 @@ void checkAnchors(const std::vector<int>& anchors, const Points& blend) {
     P.row(i) = blend.row(anchors[i]);
   }
   const Eigen::MatrixXd centred = P.rowwise() - P.colwise().mean();
-  const Eigen::Vector3d s = Eigen::JacobiSVD<Eigen::MatrixXd>(centred).singularValues();
+  // min(#anchors, 3) singular values: fewer than three anchors cannot hold a rotation at all.
+  const Eigen::VectorXd s = Eigen::JacobiSVD<Eigen::MatrixXd>(centred).singularValues();
   if (anchors.size() < 3 || !(s(1) > 1e-9 * std::max(s(0), 1e-300)))
     throw std::invalid_argument(
         "the anchors must hold at least three non-collinear vertices to fix the rigid motion "
