@@ -309,6 +309,8 @@ class Embedding:
     def __init__(self, native_embedding, num_cage_vertices):
         self._native = native_embedding
         self.num_cage_vertices = num_cage_vertices
+        # _held_cage_vertices per set of groups: the same groups come back every frame of a bake.
+        self._held_cache = {}
 
     @classmethod
     def from_arrays(cls, cage, tet, bary, vertices, outside=0):
@@ -433,7 +435,10 @@ class Deformation:
         self._held = {}
         if embedding is not None:  # groups that follow one affine map of the cage each
             rigid = [anchors] + [g for g, t in zip(groups, targets) if np.shape(t) == (4, 4)]
-            self._held = dict(zip((id(g) for g in rigid), _held_cage_vertices(embedding, rigid)))
+            key = tuple(np.asarray(g).tobytes() for g in rigid)
+            if key not in embedding._held_cache:
+                embedding._held_cache = {key: _held_cage_vertices(embedding, rigid)}
+            self._held = dict(zip((id(g) for g in rigid), embedding._held_cache[key]))
         self._add_anchors(anchors)
         # What each group reaches, so that a later solve warm-started from this one can go on.
         self.transforms = []

@@ -3,7 +3,6 @@
 each warm-started from the frame before, and writes the frames as shape keys keyed one per
 frame, or as a PC2 point cache played by a Mesh Cache modifier. Settings: Object.tetdeform_bake.
 """
-import contextlib
 import time
 
 import bpy
@@ -11,7 +10,7 @@ import numpy as np
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 from bpy.types import Operator, Panel, PropertyGroup
 
-from . import animation_io, api, helpers, operators, ui
+from . import animation_io, operators, ui
 
 DEFAULT_PREFIX = "TetDeform Bake"
 # Output AUTO writes a point cache past these: each shape key holds the whole mesh (12 bytes a
@@ -129,47 +128,6 @@ def _unreached(frame, result):
             "more tets")
 
 
-class FrozenReads:
-    """What gather() reads from the mesh (the stored bind checked against the vertices, the
-    vertex groups) and derives from them alone (the cage vertices the groups hold), read once
-    per bake and reused for every frame: a bake changes only the frame, so these cannot change
-    meanwhile (the modal bake blocks edits), and on a dense mesh reading them costs far more
-    than a frame's solve (Python loops over every vertex).
-
-    Stopgap: the cached reads are swapped into operators/helpers only for the duration of
-    each gather() call on the main thread (`with reads():`); a gather(obj, start, reads=...)
-    parameter in operators.py would do without the swap."""
-
-    def __init__(self):
-        self._values = {}
-
-    def _cached(self, original, key_of):
-        def read(*args):
-            key = key_of(*args)
-            if key not in self._values:
-                self._values[key] = original(*args)
-            return self._values[key]
-        return read
-
-    @contextlib.contextmanager
-    def __call__(self):
-        originals = (operators.load_current_bind, helpers.vertex_group_weights,
-                     api._held_cage_vertices)
-        operators.load_current_bind = self._cached(
-            originals[0], lambda obj: ("bind", obj.as_pointer()))
-        helpers.vertex_group_weights = self._cached(
-            originals[1], lambda obj, name: ("group", obj.as_pointer(), name))
-        # The embedding is the cached bind's own object, so its id stays the same.
-        api._held_cage_vertices = self._cached(
-            originals[2], lambda embedding, groups: (
-                "held", id(embedding), tuple(np.asarray(g).tobytes() for g in groups)))
-        try:
-            yield
-        finally:
-            (operators.load_current_bind, helpers.vertex_group_weights,
-             api._held_cage_vertices) = originals
-
-
 class BakeRun:
     """The frames of one bake, solved one after the other (see animation_io.ModalJobs)."""
 
@@ -193,7 +151,7 @@ class BakeRun:
         self.solve_seconds = 0.0
         self.started = time.perf_counter()
         self._job = None
-        self._reads = FrozenReads()
+        self._reads = operators.CachedReads()
         self._paused = _pause_bake(obj, self.prefix)
 
     def object(self):
@@ -208,8 +166,7 @@ class BakeRun:
         frame = self.frames[len(self.points)]
         self.scene.frame_set(frame)
         try:
-            with self._reads():
-                problem = operators.gather(self.object(), start=self.previous)
+            problem = operators.gather(self.object(), start=self.previous, reads=self._reads)
         except operators.UserError as error:
             self.stopped = f"Frame {frame}: {error}"
             return None

@@ -207,6 +207,37 @@ def _group_members(obj, name, role):
     return members, weights
 
 
+class Reads:
+    """What gather() reads from an object: its checked bind and its vertex groups."""
+
+    def bind(self, obj):
+        return load_current_bind(obj)
+
+    def group(self, obj, name, role):
+        return _group_members(obj, name, role)
+
+
+class CachedReads(Reads):
+    """Reads made once and reused by every gather() given it: for a bake, whose frames change
+    neither the mesh nor its groups, while reading them costs more than a frame's solve on a
+    dense mesh (the group weights are a Python loop over the vertices)."""
+
+    def __init__(self):
+        self._values = {}
+
+    def _once(self, key, read):
+        if key not in self._values:
+            self._values[key] = read()
+        return self._values[key]
+
+    def bind(self, obj):
+        return self._once(("bind", obj.as_pointer()), lambda: super(CachedReads, self).bind(obj))
+
+    def group(self, obj, name, role):
+        return self._once(("group", obj.as_pointer(), name),
+                          lambda: super(CachedReads, self).group(obj, name, role))
+
+
 def _control(handle):
     """The handle's control object, refused when missing, deleted or degenerate."""
     name = handle.vertex_group
@@ -230,7 +261,7 @@ def _control(handle):
     return control
 
 
-def _object_handles(obj, frame, rest):
+def _object_handles(obj, frame, rest, reads):
     """(names, vertex arrays, 4x4 transforms in the solve frame) of the handles driven by
     control objects. A vertex of weight w follows the fraction w of its control's motion
     (helpers.partial_transform); each weight level is one constraint group."""
@@ -239,7 +270,7 @@ def _object_handles(obj, frame, rest):
         if not handle.vertex_group:
             raise UserError(f"Handle {number} has no vertex group")
         _control(handle)
-        members, weights = _group_members(obj, handle.vertex_group, "handle")
+        members, weights = reads.group(obj, handle.vertex_group, "handle")
         transform = frame.transform(helpers.handle_transform(obj, handle))
         pivot = frame.points(rest[members]).mean(axis=0)
         levels = np.round(weights * _WEIGHT_LEVELS).astype(int)
@@ -289,10 +320,10 @@ def _scale_axes(obj, frame):
     return rotation if np.linalg.det(rotation) > 0 else -rotation  # a mirror: the same axes
 
 
-def _scale_region(obj, frame, mesh, embedding):
+def _scale_region(obj, frame, mesh, embedding, reads):
     """Per-tet scale targets (#T, 3, 3) of the Scale Region group (Fig. 5)."""
     settings = obj.tetdeform
-    members, weights = _group_members(obj, settings.scale_group, "scale region")
+    members, weights = reads.group(obj, settings.scale_group, "scale region")
     painted = np.zeros(len(obj.data.vertices))
     painted[members] = weights
     on_tets = regions.tet_vertex_weights(mesh, painted, embedding)
@@ -317,27 +348,30 @@ def _warm_start(problem_mesh, names, start):
     return start.positions, [reached.get(name) for name in names]
 
 
-def gather(obj, start=None):
+def gather(obj, start=None, reads=None):
     """The api.Deformation of obj's current settings, in the solve frame (helpers.SolveFrame,
     kept as problem.solve_frame), with every problem as a UserError. start: the DeformResult
     of an earlier solve of the same bind (the previous frame of a bake, say) to warm-start from;
-    its handles go on from where they were."""
+    its handles go on from where they were. reads: a CachedReads shared by a sequence of calls
+    (default: read everything now)."""
     settings = obj.tetdeform
+    reads = reads or Reads()
     _check_result_key(obj)
-    object_mesh, embedding, rest = load_current_bind(obj)
+    object_mesh, embedding, rest = reads.bind(obj)
     frame = _solve_frame(obj)
     mesh = frame.tet_mesh(object_mesh)
     anchors = None
     if settings.anchor_group:
-        members, weights = _group_members(obj, settings.anchor_group, "anchor")
+        members, weights = reads.group(obj, settings.anchor_group, "anchor")
         anchors = members[weights >= ANCHOR_WEIGHT]
-    names, groups, targets = _object_handles(obj, frame, rest)
+    names, groups, targets = _object_handles(obj, frame, rest, reads)
     if settings.handle_shape_key:
         vertices, positions = _shape_key_handles(obj, rest)
         names.append(f"the shape key '{settings.handle_shape_key}'")
         groups.append(vertices)
         targets.append(frame.points(positions))
-    tet_scale = _scale_region(obj, frame, mesh, embedding) if settings.scale_group else None
+    tet_scale = (_scale_region(obj, frame, mesh, embedding, reads) if settings.scale_group
+                 else None)
     if not groups and tet_scale is None:
         raise UserError("No handles: add a handle (a vertex group and a control Empty), choose "
                         "a shape key for Shape Key Handles, or a Scale Region")

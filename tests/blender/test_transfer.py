@@ -11,8 +11,7 @@ import bpy
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import support  # noqa: E402
-from support import addon, check, expect_error, operators, positions, scene  # noqa: E402
+from support import addon, check, expect_error, positions, scene  # noqa: E402
 
 transfer = bpy.ops.object.tetdeform_transfer
 TMP = tempfile.mkdtemp(prefix="tetdeform_transfer_")
