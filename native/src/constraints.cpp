@@ -5,6 +5,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "matrix3.h"
+
 namespace tetdeform {
 
 MeshPoint MeshPoint::atVertex(int v) {
@@ -89,17 +91,6 @@ int Constraints::numPoints() const {
 
 Mat4 interpolateTransform(const Mat4& from, const Mat4& to, double t, const Vec3& pivot) {
   // Polar decomposition M = R S of each linear part; R by slerp, S and translation linearly.
-  auto polar = [](const Mat3& M, Mat3& R, Mat3& S) {
-    Eigen::JacobiSVD<Mat3> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    Mat3 U = svd.matrixU(), V = svd.matrixV();
-    Vec3 s = svd.singularValues();
-    if ((U * V.transpose()).determinant() < 0) {  // keep R proper; a mirror stays in S
-      U.col(2) *= -1;
-      s(2) *= -1;
-    }
-    R = U * V.transpose();
-    S = V * s.asDiagonal() * V.transpose();
-  };
   Mat3 R0, S0, R1, S1;
   polar(from.topLeftCorner<3, 3>(), R0, S0);
   polar(to.topLeftCorner<3, 3>(), R1, S1);

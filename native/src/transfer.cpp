@@ -6,18 +6,12 @@
 #include <stdexcept>
 #include <string>
 
+#include "matrix3.h"
 #include "tetdeform/interpolation.h"
 
 namespace tetdeform {
 
 namespace {
-
-// The polar factors G = R S (R a rotation, S symmetric positive definite) of det G > 0.
-void polar(const Mat3& G, Mat3& R, Mat3& S) {
-  Eigen::JacobiSVD<Mat3> svd(G, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  R = svd.matrixU() * svd.matrixV().transpose();
-  S = svd.matrixV() * svd.singularValues().asDiagonal() * svd.matrixV().transpose();
-}
 
 double rotationDegrees(const Mat3& G) {
   Mat3 R, S;
