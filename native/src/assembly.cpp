@@ -183,7 +183,8 @@ Assembler::Assembler(const Objective& objective, std::vector<char> constrained, 
 }
 
 double Assembler::evaluate(const Points& X, Eigen::VectorXd* gradient, HessianKind kind,
-                           const Eigen::VectorXd* dx, Eigen::VectorXd* hdx) {
+                           const Eigen::VectorXd* dx, Eigen::VectorXd* hdx,
+                           BlendDerivatives* blend) {
   if (!gradient) return objective_.energy(X);
   const TetMesh& mesh = objective_.mesh();
   const auto& tets = mesh.tets();
@@ -197,6 +198,14 @@ double Assembler::evaluate(const Points& X, Eigen::VectorXd* gradient, HessianKi
   const bool hessian = kind != HessianKind::None;
   if (hessian) std::fill(values, values + H_.nonZeros(), 0.0);
   const bool need_he = hessian || hdx;
+  const int nw = blend ? objective_.numWeights() : 0;
+  // Per chunk: dE/dw and the lower triangle of d2E/dw2, summed once the loop is done (chunks of
+  // one colour run in parallel; their vertices, and so their rows of xw, are disjoint).
+  std::vector<Eigen::VectorXd> weight_sums(nw ? chunk_start_.size() - 1 : 0,
+                                           Eigen::VectorXd::Zero(nw + nw * nw));
+  if (blend) {
+    blend->xw.setZero(hessian ? 3 * nv : 0, nw);
+  }
 
   double energy = 0.0;
   int infinite = 0;
@@ -206,6 +215,7 @@ double Assembler::evaluate(const Points& X, Eigen::VectorXd* gradient, HessianKi
 #pragma omp parallel for reduction(+ : energy, infinite) schedule(dynamic) if (parallel)
     for (int ci = color_start_[c]; ci < color_start_[c + 1]; ++ci) {
       const int chunk = chunk_order_[ci];
+      std::vector<Mat3> D(nw), Q(nw);
       for (int idx = chunk_start_[chunk]; idx < chunk_start_[chunk + 1]; ++idx) {
         const Term& term = terms[term_order_[idx]];
         const Mat3 J = edgeMatrix(X, tets, term.tet) * term.B;
@@ -214,13 +224,13 @@ double Assembler::evaluate(const Points& X, Eigen::VectorXd* gradient, HessianKi
         Eigen::Matrix<double, 3, 4> g;
         Mat12 He;
         bool finite;
+        Mat9 HJ;
+        SpectralHessian S;
         if (kind == HessianKind::Exact) {
-          Mat9 HJ;
           finite = energyGradient(metric, J, psi, P, kappa) && energyHessian(metric, J, HJ, kappa);
           if (finite) elementDerivatives(term.B, term.weight, P, &HJ, g, &He);
         } else if (need_he) {
           // The projected Hessian goes from the SVD frame straight to the vertices.
-          SpectralHessian S;
           finite = projectedSpectral(metric, J, psi, P, S, kappa);
           if (finite) {
             const Eigen::Matrix<double, 4, 3> W = vertexMap(term.B);
@@ -237,6 +247,33 @@ double Assembler::evaluate(const Points& X, Eigen::VectorXd* gradient, HessianKi
         }
         energy += term.weight * psi;
         const auto v = tets.row(term.tet);
+        if (nw) {
+          // J = F M(w) with F = X_e W_base: dJ/dw_i = F S_i, and the coupling's exact part
+          // d(P : X_e W_i)/dX_e = P W_i^T with W_i = vertexMap(B_base S_i).
+          const int k = term_order_[idx];
+          const double c = term.weight;
+          const Mat3 F = edgeMatrix(X, tets, term.tet) * objective_.baseMatrix(k);
+          Eigen::VectorXd& sums = weight_sums[chunk];
+          const Eigen::Matrix<double, 4, 3> W = vertexMap(term.B);
+          for (int i = 0; i < nw; ++i) {
+            D[i] = F * objective_.blendMatrix(k, i);
+            sums(i) += c * P.cwiseProduct(D[i]).sum();
+            if (!hessian) continue;
+            Eigen::Matrix<double, 3, 4> coupling;
+            if (kind == HessianKind::Exact) {
+              const Vec9 q = HJ * Eigen::Map<const Vec9>(D[i].data());
+              Q[i] = Eigen::Map<const Mat3>(q.data());
+              const Mat3 Bi = objective_.baseMatrix(k) * objective_.blendMatrix(k, i);
+              coupling.noalias() = c * (Q[i] * W.transpose() + P * vertexMap(Bi).transpose());
+            } else {
+              Q[i] = applySpectral(S, D[i]);
+              coupling.noalias() = c * Q[i] * W.transpose();
+            }
+            for (int j = 0; j <= i; ++j)
+              sums(nw + nw * i + j) += c * D[j].cwiseProduct(Q[i]).sum();
+            for (int a = 0; a < 4; ++a) blend->xw.block<3, 1>(3 * v(a), i) += coupling.col(a);
+          }
+        }
         for (int a = 0; a < 4; ++a)
           if (!constrained_[v(a)]) gradient->segment<3>(3 * v(a)) += g.col(a);
         if (hdx) {
@@ -259,6 +296,14 @@ double Assembler::evaluate(const Points& X, Eigen::VectorXd* gradient, HessianKi
     }
   }
   if (infinite) return std::numeric_limits<double>::infinity();
+  if (blend) {
+    Eigen::VectorXd total = Eigen::VectorXd::Zero(nw + nw * nw);
+    for (const Eigen::VectorXd& sums : weight_sums) total += sums;
+    blend->gradient = total.head(nw);
+    blend->ww.setZero(hessian ? nw : 0, hessian ? nw : 0);
+    for (int i = 0; hessian && i < nw; ++i)
+      for (int j = 0; j <= i; ++j) blend->ww(i, j) = blend->ww(j, i) = total(nw + nw * i + j);
+  }
   if (hessian) {
     int k = 0;
     for (int v = 0; v < nv; ++v) {

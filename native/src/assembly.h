@@ -12,6 +12,15 @@ using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
 
 enum class HessianKind { None, Projected, Exact };
 
+// Derivatives of an Objective with a blend (Objective::setBlend) in its n weights w. With the
+// projected Hessian the coupling is dJ/dx^T H dJ/dw, so the whole (x, w) Hessian is PSD; the
+// exact one adds P : d2J/dx dw, the only second derivative J has (it is bilinear in x and w).
+struct BlendDerivatives {
+  Eigen::VectorXd gradient;  // dE/dw (n)
+  Eigen::MatrixXd ww;        // d2E/dw2 (n by n)
+  Eigen::MatrixXd xw;        // d2E/dx dw (3 #V by n), constrained vertices' rows included
+};
+
 class Assembler {
  public:
   // Pattern over all 3 #V unknowns; `full` stores both triangles (for CG), else the lower one
@@ -20,10 +29,12 @@ class Assembler {
 
   // Energy at X (#V by 3); fills the gradient (3 #V, zero on constrained vertices) and the
   // Hessian values when asked. If dx is given, also hdx = H dx (all rows, constrained included,
-  // from the unmasked element Hessians). Returns +inf (and fills nothing reliable) when a
-  // barrier term is infinite.
+  // from the unmasked element Hessians). With blend, also the weight derivatives (ww and xw
+  // with a Hessian kind only). Returns +inf (and fills nothing reliable) when a barrier term
+  // is infinite.
   double evaluate(const Points& X, Eigen::VectorXd* gradient, HessianKind kind,
-                  const Eigen::VectorXd* dx = nullptr, Eigen::VectorXd* hdx = nullptr);
+                  const Eigen::VectorXd* dx = nullptr, Eigen::VectorXd* hdx = nullptr,
+                  BlendDerivatives* blend = nullptr);
 
   const SparseMatrix& hessian() const { return H_; }
   bool full() const { return full_; }

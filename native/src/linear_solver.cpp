@@ -99,11 +99,13 @@ class Cholesky : public LinearSolverBase {
   // print level above 0. info() reports every failure, so nothing is printed.
   Cholesky() { llt_.cholmod().print = 0; }
 #endif
-  bool solve(const SparseMatrix& A, const Eigen::VectorXd& b, Eigen::VectorXd& x,
+  using LinearSolverBase::solve;
+  bool solve(const SparseMatrix& A, const Eigen::MatrixXd& B, Eigen::MatrixXd& X,
              bool definite_only) override {
     if (!factor(A, definite_only)) return false;
-    x = solveFactored(b);
-    return x.allFinite();
+    const SerialBlas serial;
+    X = llt_.solve(B);
+    return X.allFinite();
   }
   // Factors A (lower triangle read); with definite_only no shift is tried.
   bool factor(const SparseMatrix& A, bool definite_only) {
@@ -213,13 +215,14 @@ class ConjugateGradient : public LinearSolverBase {
     P_ = std::move(P);
     Pt_ = P_.transpose();
   }
-  bool solve(const SparseMatrix& A, const Eigen::VectorXd& b, Eigen::VectorXd& x,
+  using LinearSolverBase::solve;
+  bool solve(const SparseMatrix& A, const Eigen::MatrixXd& B, Eigen::MatrixXd& X,
              bool definite_only) override {
     const BlockJacobi jacobi(A);
     // The coarse operator is rebuilt only when CG has slowed down since its last rebuild: a
     // lagged one still preconditions well, and the Galerkin product costs several CG sweeps.
     if (P_.rows() == A.rows() && P_.cols() > 0 &&
-        (!coarse_ok_ || iterations > 2 * fresh_iterations_)) {
+        (!coarse_ok_ || last_first_ > 2 * fresh_iterations_)) {
       coarse_ok_ = coarse_.compute(A, P_, Pt_);
       fresh_iterations_ = -1;
     }
@@ -229,31 +232,40 @@ class ConjugateGradient : public LinearSolverBase {
       if (two_level) coarse_.add(r, z);
     };
     const bool blocks = hasBlockStructure(A);
-    x.setZero(b.size());
-    Eigen::VectorXd r = b, z, p, Ap;
-    precondition(r, z);
-    p = z;
-    double rz = r.dot(z);
-    const double stop = tolerance * b.norm();
-    iterations = 0;
-    for (int it = 0; it < max_it_ && r.norm() > stop; ++it) {
-      symmetricProduct(A, p, Ap, blocks);
-      const double curvature = p.dot(Ap);
-      if (!(curvature > 0.0)) {  // negative curvature: keep the iterate so far, or give up
-        if (definite_only) return false;
-        break;
-      }
-      const double alpha = rz / curvature;
-      x += alpha * p;
-      r -= alpha * Ap;
+    X.setZero(B.rows(), B.cols());
+    int total = 0, first = 0;
+    for (Eigen::Index col = 0; col < B.cols(); ++col) {
+      Eigen::VectorXd x = Eigen::VectorXd::Zero(B.rows()), r = B.col(col), z, p, Ap;
       precondition(r, z);
-      const double rz_new = r.dot(z);
-      p = z + (rz_new / rz) * p;
-      rz = rz_new;
-      iterations = it + 1;
+      p = z;
+      double rz = r.dot(z);
+      const double stop = tolerance * r.norm();
+      int it = 0;
+      for (; it < max_it_ && r.norm() > stop; ++it) {
+        symmetricProduct(A, p, Ap, blocks);
+        const double curvature = p.dot(Ap);
+        if (!(curvature > 0.0)) {  // negative curvature: keep the iterate so far, or give up
+          if (definite_only) return false;
+          break;
+        }
+        const double alpha = rz / curvature;
+        x += alpha * p;
+        r -= alpha * Ap;
+        precondition(r, z);
+        const double rz_new = r.dot(z);
+        p = z + (rz_new / rz) * p;
+        rz = rz_new;
+      }
+      X.col(col) = x;
+      total += it;
+      if (col == 0) first = it;
     }
-    if (fresh_iterations_ < 0) fresh_iterations_ = std::max(iterations, 4);
-    return x.allFinite();
+    iterations = total;
+    // The rebuild test above compares first columns: later ones (learning's weight columns)
+    // converge at their own rates.
+    if (fresh_iterations_ < 0) fresh_iterations_ = std::max(first, 4);
+    last_first_ = first;
+    return X.allFinite();
   }
   bool needsFull() const override { return true; }
   std::string name() const override { return "cg"; }
@@ -264,6 +276,7 @@ class ConjugateGradient : public LinearSolverBase {
   CoarseCorrection coarse_;
   bool coarse_ok_ = false;
   int fresh_iterations_ = 0;  // CG iterations of the first solve after the last rebuild
+  int last_first_ = 0;        // CG iterations of the last solve's first column
 };
 
 }  // namespace

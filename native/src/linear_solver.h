@@ -11,17 +11,26 @@ namespace tetdeform {
 class LinearSolverBase {
  public:
   virtual ~LinearSolverBase() = default;
-  // Solves A x = b. A is lower-stored for Cholesky, full for CG. Returns false on failure.
-  // With definite_only, an A that shows itself indefinite (a failed factorization, negative
-  // curvature in CG) is a failure; otherwise Cholesky shifts the diagonal and CG stops early.
-  virtual bool solve(const SparseMatrix& A, const Eigen::VectorXd& b, Eigen::VectorXd& x,
+  // Solves A X = B, column by column with one factorization (or preconditioner). A is
+  // lower-stored for Cholesky, full for CG. Returns false on failure. With definite_only, an A
+  // that shows itself indefinite (a failed factorization, negative curvature in CG) is a
+  // failure; otherwise Cholesky shifts the diagonal and CG stops early.
+  virtual bool solve(const SparseMatrix& A, const Eigen::MatrixXd& B, Eigen::MatrixXd& X,
                      bool definite_only) = 0;
+  // The same for one right-hand side.
+  bool solve(const SparseMatrix& A, const Eigen::VectorXd& b, Eigen::VectorXd& x,
+             bool definite_only) {
+    Eigen::MatrixXd X;
+    const bool ok = solve(A, Eigen::MatrixXd(b), X, definite_only);
+    x = X.col(0);
+    return ok;
+  }
   // True when the solver needs both triangles of A.
   virtual bool needsFull() const = 0;
   virtual std::string name() const = 0;
   // A coarse space P (3 #V by 3 #coarse) for CG's two-level preconditioner; Cholesky ignores it.
   virtual void setCoarseSpace(SparseMatrix P) { (void)P; }
-  int iterations = 0;       // CG iterations of the last solve
+  int iterations = 0;       // CG iterations of the last solve (all its columns)
   double tolerance = 1e-4;  // CG's relative residual; Cholesky ignores it
 };
 

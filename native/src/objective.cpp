@@ -5,6 +5,10 @@
 #include <stdexcept>
 #include <string>
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+
 #include "parallel.h"
 
 namespace tetdeform {
@@ -77,6 +81,68 @@ std::vector<double> Objective::termEnergies(const Points& X) const {
 #pragma omp parallel for schedule(static) if (n >= kParallelMinimum)
   for (int k = 0; k < n; ++k) e[k] = energyValue(metric_, deformationGradient(X, k), kappa_);
   return e;
+}
+
+void Objective::setBlend(std::vector<Mat3> S, const Eigen::VectorXd& weights) {
+  const size_t n = weights.size();
+  if (n == 0 || S.size() != terms_.size() * n)
+    throw std::invalid_argument("Objective::setBlend: need #terms * #weights = " +
+                                std::to_string(terms_.size() * n) + " matrices, got " +
+                                std::to_string(S.size()));
+  for (size_t k = 0; k < S.size(); ++k)
+    if (!S[k].allFinite() || !S[k].isApprox(S[k].transpose(), 1e-9))
+      throw std::invalid_argument("Objective::setBlend: matrix " + std::to_string(k) +
+                                  " is not finite and symmetric");
+  if (base_.empty()) {
+    base_.resize(terms_.size());
+    for (size_t k = 0; k < terms_.size(); ++k) base_[k] = terms_[k].B;
+  }
+  S_ = std::move(S);
+  weights_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(n));
+  setWeights(weights);
+}
+
+Mat3 Objective::blend(int k, const Eigen::VectorXd& w) const {
+  Mat3 M = Mat3::Zero();
+  for (int i = 0; i < numWeights(); ++i) M += w(i) * blendMatrix(k, i);
+  return M;
+}
+
+double Objective::blendBound(const Eigen::VectorXd& dw, double cap) const {
+  // M + s dM stays definite until the smallest eigenvalue lambda of dM v = lambda M v (real,
+  // M definite) makes 1 + s lambda vanish: s = -1 / lambda for lambda < 0.
+  double lowest = -1.0 / cap;
+  const int n = static_cast<int>(terms_.size());
+#pragma omp parallel for reduction(min : lowest) schedule(static) if (n >= kParallelMinimum)
+  for (int k = 0; k < n; ++k) {
+    const Eigen::GeneralizedSelfAdjointEigenSolver<Mat3> ges(blend(k, dw), blend(k, weights_),
+                                                            Eigen::EigenvaluesOnly);
+    lowest = std::min(lowest, ges.eigenvalues()(0));
+  }
+  return -1.0 / lowest;
+}
+
+void Objective::setWeights(const Eigen::VectorXd& w) {
+  if (w.size() != weights_.size())
+    throw std::invalid_argument("Objective::setWeights: " + std::to_string(w.size()) +
+                                " weights for a blend of " + std::to_string(weights_.size()));
+  const int n = static_cast<int>(terms_.size());
+  int indefinite = -1;
+#pragma omp parallel for schedule(static) if (n >= kParallelMinimum)
+  for (int k = 0; k < n; ++k) {
+    const Mat3 M = blend(k, w);
+    if (Eigen::LLT<Mat3>(M).info() != Eigen::Success) {
+#pragma omp critical
+      indefinite = k;
+    }
+    terms_[k].B = base_[k] * M;
+  }
+  if (indefinite >= 0) {
+    for (int k = 0; k < n; ++k) terms_[k].B = base_[k] * blend(k, weights_);
+    throw std::invalid_argument("Objective::setWeights: the blend of term " +
+                                std::to_string(indefinite) + " is not positive definite");
+  }
+  weights_ = w;
 }
 
 }  // namespace tetdeform

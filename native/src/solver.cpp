@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <tuple>
 #include <vector>
@@ -175,44 +176,75 @@ class NewtonSystem {
 
   // Energy, gradient g (fixed rows zero) and Hessian at X; hdx = H * dx for the predictor.
   // Once the handles are in place dx is zero: then H dx is too, and is not computed per tet.
+  // With blend, the weight derivatives as well.
   double evaluate(const Points& X, HessianKind kind, const Eigen::VectorXd& dx, Eigen::VectorXd& g,
-                  Eigen::VectorXd& hdx) {
-    const double E = dx.isZero(0.0) ? assembler_.evaluate(X, &g, kind)
-                                     : assembler_.evaluate(X, &g, kind, &dx, &hdx);
+                  Eigen::VectorXd& hdx, BlendDerivatives* blend) {
+    const double E = dx.isZero(0.0) ? assembler_.evaluate(X, &g, kind, nullptr, nullptr, blend)
+                                     : assembler_.evaluate(X, &g, kind, &dx, &hdx, blend);
     if (dx.isZero(0.0)) hdx.setZero(dx.size());
     for (int i : pinned_) g(i) = 0.0;  // the solver never moves a pinned coordinate
     return E;
   }
 
-  // Direction d (3 #V) with d = dx + Z y and Z^T H Z y = -Z^T (g + H dx).
-  bool direction(const Eigen::VectorXd& rhs_full, Eigen::VectorXd& d, bool definite_only) {
+  // Solutions D (3 #V by k) of Z^T H Z Y = Z^T R, D = Z Y, for the k columns of R (the
+  // Newton step's right-hand side -(g + H dx), and the blend's coupling columns): zero on the
+  // fixed vertices and pinned coordinates.
+  bool direction(const Eigen::MatrixXd& rhs_full, Eigen::MatrixXd& d, bool definite_only) {
     const SparseMatrix& H = assembler_.hessian();
+    Eigen::MatrixXd rhs = rhs_full;
+    for (size_t i = 0; i < cs_.fixed().size(); ++i)
+      if (cs_.fixed()[i]) rhs.middleRows<3>(3 * i).setZero();
     if (!cs_.needsBasis()) {
-      Eigen::VectorXd rhs = rhs_full;
-      zeroFixed(rhs);
       if (pinned_.empty()) return linear_.solve(H, rhs, d, definite_only);
       // Pinned coordinates get identity rows and columns, like fixed vertices: the system
       // keeps its 3x3 blocks (and the coarse grid applies) instead of going through Z.
       masked_ = H;
       for (int k : pinned_offsets_) masked_.valuePtr()[k] = 0.0;
       for (int k : pinned_diagonal_) masked_.valuePtr()[k] = 1.0;
-      for (int i : pinned_) rhs(i) = 0.0;
+      for (int i : pinned_) rhs.row(i).setZero();
       const bool ok = linear_.solve(masked_, rhs, d, definite_only);
-      for (int i : pinned_) d(i) = 0.0;  // exactly, whatever the solver's tolerance
+      for (int i : pinned_) d.row(i).setZero();  // exactly, whatever the solver's tolerance
       return ok;
     }
     const SparseMatrix& Z = cs_.basis();
-    const SparseMatrix& reduced = reduced_.compute(H, Z, !linear_.needsFull());
-    Eigen::VectorXd rhs = rhs_full;
-    zeroFixed(rhs);
-    Eigen::VectorXd y;
     if (Z.cols() == 0) {  // the constraints pin every unknown: nothing left to solve
-      d.setZero(rhs.size());
+      d.setZero(rhs.rows(), rhs.cols());
       return true;
     }
-    if (!linear_.solve(reduced, Z.transpose() * rhs, y, definite_only)) return false;
+    const SparseMatrix& reduced = reduced_.compute(H, Z, !linear_.needsFull());
+    Eigen::MatrixXd y;
+    if (!linear_.solve(reduced, Eigen::MatrixXd(Z.transpose() * rhs), y, definite_only))
+      return false;
     d = Z * y;
     return true;
+  }
+
+  // The Newton step (d, dw) in positions and blend weights:
+  //   [Hxx Hxw] [d ]   [rx]
+  //   [Hwx Hww] [dw] = [rw]
+  // by the Schur complement of Hxx: n + 1 solves with one factorization, then an n by n one.
+  // The whole matrix is definite when Hxx and the Schur complement are; with definite_only an
+  // indefinite complement is a failure, otherwise it is shifted until it factors.
+  bool blendDirection(const Eigen::VectorXd& rx, const Eigen::VectorXd& rw,
+                      const BlendDerivatives& b, Eigen::VectorXd& d, Eigen::VectorXd& dw,
+                      bool definite_only) {
+    const Eigen::Index n = rw.size();
+    Eigen::MatrixXd R(rx.size(), n + 1), Y;
+    R.col(0) = rx;
+    R.rightCols(n) = b.xw;
+    if (!direction(R, Y, definite_only)) return false;
+    Eigen::MatrixXd S = b.ww - b.xw.transpose() * Y.rightCols(n);
+    S = 0.5 * (S + S.transpose()).eval();
+    const Eigen::VectorXd rs = rw - b.xw.transpose() * Y.col(0);
+    Eigen::LLT<Eigen::MatrixXd> llt(S);
+    const double scale = std::max(S.diagonal().cwiseAbs().maxCoeff(), 1e-300);
+    for (double shift = 1e-12 * scale; llt.info() != Eigen::Success; shift *= 10.0) {
+      if (definite_only || shift > 1e6 * scale) return false;
+      llt.compute(S + shift * Eigen::MatrixXd::Identity(n, n));
+    }
+    dw = llt.solve(rs);
+    d = Y.col(0) - Y.rightCols(n) * dw;
+    return d.allFinite() && dw.allFinite();
   }
 
   // Gradient as the solver sees it: only the unknowns it may move.
@@ -222,11 +254,6 @@ class NewtonSystem {
   }
 
  private:
-  void zeroFixed(Eigen::VectorXd& v) const {
-    for (size_t i = 0; i < cs_.fixed().size(); ++i)
-      if (cs_.fixed()[i]) v.segment<3>(3 * i).setZero();
-  }
-
   const ConstraintSystem& cs_;
   LinearSolverBase& linear_;
   Assembler assembler_;
@@ -244,6 +271,13 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
   SolveResult res;
   res.positions = start;
   const TetMesh& mesh = objective.mesh();
+  // A blend's weights change the objective's terms as they move: the solve works on a copy.
+  const int nw = objective.numWeights();
+  std::optional<Objective> blended;
+  if (nw) blended.emplace(objective);
+  const Objective& obj = nw ? *blended : objective;
+  Eigen::VectorXd w = objective.weights(), dw = Eigen::VectorXd::Zero(nw);
+  res.weights = w;
   auto invalid = [&](const std::string& why) {
     res.status = Status::InvalidInput;
     res.message = why;
@@ -286,7 +320,8 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
     linear->setCoarseSpace(std::move(P));
     res.linear_solver += "+coarse";
   }
-  NewtonSystem system(objective, *cs, *linear);
+  NewtonSystem system(obj, *cs, *linear);
+  BlendDerivatives blend;
   const HessianKind kind = paper ? HessianKind::Exact : HessianKind::Projected;
 
   // Continuation: targets(lambda) runs from the start (lambda = 0) to the goal (lambda = 1).
@@ -333,10 +368,18 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
     bool ok = false, used_exact = false;
     for (const HessianKind k : {try_exact ? HessianKind::Exact : kind, kind}) {
       auto te = Clock::now();
-      E = system.evaluate(X, k, dx, g, hdx);
+      E = system.evaluate(X, k, dx, g, hdx, nw ? &blend : nullptr);
       res.element_seconds += since(te);
       auto ts = Clock::now();
-      ok = system.direction(-(g + hdx), d, k == HessianKind::Exact && !paper);
+      const bool definite_only = k == HessianKind::Exact && !paper;
+      if (nw) {
+        ok = system.blendDirection(-(g + hdx), -(blend.gradient + blend.xw.transpose() * dx),
+                                   blend, d, dw, definite_only);
+      } else {
+        Eigen::MatrixXd D;
+        ok = system.direction(-(g + hdx), D, definite_only);
+        if (ok) d = D.col(0);
+      }
       res.solve_seconds += since(ts);
       res.cg_iterations += linear->iterations;
       used_exact = ok && k == HessianKind::Exact && !paper;
@@ -344,7 +387,8 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
       exact_failed = true;
     }
     if (used_exact) ++res.exact_iterations;
-    const double gnorm = system.gradientNorm(g);
+    const double gnorm =
+        nw ? std::hypot(system.gradientNorm(g), blend.gradient.norm()) : system.gradientNorm(g);
     if (reached) {
       if (g_ref < 0) g_ref = std::max(gnorm, 1e-300);
       if (gnorm <= opt.gradient_tolerance * g_ref) {
@@ -359,7 +403,12 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
     }
     d += dx;
     // The paper's safeguard: fall back to steepest descent when d is not a descent direction.
-    if (reached && g.dot(d) > -1e-12 * d.squaredNorm()) d = -g;
+    if (reached &&
+        g.dot(d) + (nw ? blend.gradient.dot(dw) : 0.0) >
+            -1e-12 * (d.squaredNorm() + dw.squaredNorm())) {
+      d = -g;
+      if (nw) dw = -blend.gradient;
+    }
 
     // Projected Newton keeps every metric flip-free: the step is cut at the flip bound, and a
     // trial with a flat or inverted tet is infeasible even where the metric is finite (ARAP,
@@ -368,12 +417,16 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
     if (!paper)
       alpha = std::min(
           1.0, opt.flip_safety * flipBound(X, asPoints(d), mesh.tets(), 1.0 / opt.flip_safety));
+    // The blend must stay positive definite (a flip of M_k can leave det J > 0): its bound is
+    // exact, like the flip bound, and taken in both modes.
+    if (nw) alpha = std::min(alpha, opt.flip_safety * obj.blendBound(dw, 1.0 / opt.flip_safety));
     double E_new = std::numeric_limits<double>::infinity();
-    const double slope = g.dot(d);
+    const double slope = g.dot(d) + (nw ? blend.gradient.dot(dw) : 0.0);
     int backtracks = 0;
     for (; backtracks < 60; ++backtracks, alpha *= opt.backtrack) {
       const Points Y = step(X, d, alpha);
-      E_new = objective.energy(Y);
+      if (nw) blended->setWeights(w + alpha * dw);
+      E_new = obj.energy(Y);
       if (!paper && !barrier && std::isfinite(E_new) && flatTets(mesh, Y) > 0)
         E_new = std::numeric_limits<double>::infinity();
       // While reaching, the handles move and the energy may rise: only finiteness is asked.
@@ -388,6 +441,10 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
     }
     const bool was_reached = reached;
     if (alpha > 0.0) X = step(X, d, alpha);
+    if (nw) {
+      if (alpha > 0.0) w += alpha * dw;
+      blended->setWeights(w);
+    }
     if (alpha >= 1.0) exact_failed = false;  // a full step: close enough to try it again
     if (!reached) {
       // Part of the path gained: the whole sub-step, or the fraction alpha of it.
@@ -430,7 +487,8 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
   }
 
   res.positions = X;
-  res.energy = objective.energy(X);
+  res.weights = w;
+  res.energy = obj.energy(X);
   res.handle_error = handleError(constraints, X, mesh.rest());
   if (res.status == Status::Converged) {
     const double diag =

@@ -22,6 +22,21 @@ constexpr int kPairIndex[3][2] = {{7, 5}, {6, 2}, {3, 1}};
 bool projectedSpectral(Metric m, const Mat3& J, double& psi, Mat3& P, SpectralHessian& S,
                        double kappa = 0.0);
 
+// H vec(M) as a 3x3 matrix: M taken to the SVD frame, D applied, and back.
+inline Mat3 applySpectral(const SpectralHessian& S, const Mat3& M) {
+  const Mat3 X = S.U.transpose() * M * S.V;
+  Mat3 Y;
+  const Vec3 diagonal = S.scaling * X.diagonal();
+  for (int i = 0; i < 3; ++i) Y(i, i) = diagonal(i);
+  for (int k = 0; k < 3; ++k) {
+    const int p = kPairIndex[k][0], q = kPairIndex[k][1];
+    const double xp = X(p % 3, p / 3), xq = X(q % 3, q / 3);
+    Y(p % 3, p / 3) = S.same(k) * xp + S.cross(k) * xq;
+    Y(q % 3, q / 3) = S.cross(k) * xp + S.same(k) * xq;
+  }
+  return S.U * Y * S.V.transpose();
+}
+
 // w (L (x) U) D (L (x) U)^T for an R by 3 matrix L: with L = V it is the 9x9 Hessian in vec(J);
 // with L = W V, W the 4x3 map of J = X_e W, it is the 12x12 Hessian in the tet's vertices.
 template <int R>

@@ -50,11 +50,34 @@ class Objective {
   // Per-term energies (#terms), +inf where infinite.
   std::vector<double> termEnergies(const Points& X) const;
 
+  // Deformation learning (Song & Liu, Sec. 5.4, Eq. 9): term k's matrix becomes
+  // B_k * M_k(w), M_k(w) = sum_i w_i S[k * n + i] (n = weights.size() examples, #terms * n
+  // symmetric matrices S), and the weights w join the positions as unknowns of solve().
+  // Throws std::invalid_argument on sizes that do not match or an M_k(weights) that is not
+  // positive definite.
+  void setBlend(std::vector<Mat3> S, const Eigen::VectorXd& weights);
+  // Number of blend weights (0: a plain objective).
+  int numWeights() const { return static_cast<int>(weights_.size()); }
+  // The current blend weights; setWeights changes them and every term's matrix with them.
+  const Eigen::VectorXd& weights() const { return weights_; }
+  void setWeights(const Eigen::VectorXd& weights);
+  // S_ki: example i's blend matrix of term k.
+  const Mat3& blendMatrix(int k, int i) const { return S_[k * numWeights() + i]; }
+  // B_k before the blend: M_k(w) multiplies it on the right.
+  const Mat3& baseMatrix(int k) const { return base_[k]; }
+  // M_k(w) at the given weights.
+  Mat3 blend(int k, const Eigen::VectorXd& weights) const;
+  // The largest t <= cap for which every M_k(weights() + s dw), 0 <= s < t, is positive
+  // definite: the blend's counterpart of the flip bound.
+  double blendBound(const Eigen::VectorXd& dw, double cap) const;
+
  private:
   std::shared_ptr<const TetMesh> mesh_;
   std::vector<Term> terms_;
   Metric metric_;
   double kappa_ = 0.0;
+  std::vector<Mat3> base_, S_;  // with a blend: the terms' own B, and S (#terms * n)
+  Eigen::VectorXd weights_;
 };
 
 }  // namespace tetdeform

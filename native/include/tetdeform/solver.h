@@ -71,9 +71,11 @@ struct SolveResult {
   double solve_seconds = 0.0;          // linear solves
   double total_seconds = 0.0;
   std::string linear_solver;  // "cholmod", "ldlt", "cg"
+  Eigen::VectorXd weights;    // the blend weights at positions (Objective::setBlend), else empty
 };
 
-// Minimises objective from start (#V by 3, must be flip-free) subject to constraints.
+// Minimises objective from start (#V by 3, must be flip-free) subject to constraints; with a
+// blend (Objective::setBlend), jointly in the positions and the blend weights, from its weights.
 SolveResult solve(const Objective& objective, const Constraints& constraints, const Points& start,
                   const SolverOptions& options = {});
 

@@ -1,0 +1,203 @@
+// Deformation learning (Eqs. 8-9): the weight derivatives against finite differences, the
+// blend's definiteness bound, and the paper's Fig. 8 on a bar.
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "../../native/src/assembly.h"
+#include "bar_edits.h"
+#include "tetdeform/bar.h"
+#include "tetdeform/learning.h"
+#include "tetdeform/solver.h"
+
+namespace tetdeform {
+namespace {
+
+// The bar [0,1] x [0,1] x [0,L] bent in the y-z plane by pure bending: the centre line's
+// tangent turns by theta(z), the cross-sections stay rigid and turn with it, so material on the
+// inside of the bend is compressed and on the outside stretched. `turn` is the final angle;
+// theta grows uniformly (an arc) or, with elbow, only in the middle half of the bar (a smooth
+// joint between two straight parts).
+Points bendBar(const Points& X, double L, double turn, bool elbow = false) {
+  auto theta = [&](double z) {
+    if (!elbow) return turn * z / L;
+    const double s = std::clamp((z / L - 0.25) / 0.5, 0.0, 1.0);
+    return turn * s * s * (3 - 2 * s);
+  };
+  Points Y = X;
+  for (int v = 0; v < X.rows(); ++v) {
+    // The centre line c(z) = integral of (sin theta, cos theta), by the midpoint rule.
+    const int steps = 400;
+    double cy = 0.0, cz = 0.0;
+    for (int k = 0; k < steps; ++k) {
+      const double a = theta((k + 0.5) * X(v, 2) / steps);
+      cy += std::sin(a) * X(v, 2) / steps;
+      cz += std::cos(a) * X(v, 2) / steps;
+    }
+    const double a = theta(X(v, 2)), u = X(v, 1) - 0.5;
+    Y(v, 1) = 0.5 + cy + u * std::cos(a);
+    Y(v, 2) = cz - u * std::sin(a);
+  }
+  return Y;
+}
+
+int invertedTets(const TetMesh& mesh, const Points& X) {
+  int n = 0;
+  for (int t = 0; t < mesh.numTets(); ++t)
+    n += !(edgeMatrix(X, mesh.tets(), t).determinant() > 0.0);
+  return n;
+}
+
+double maxDistance(const Points& A, const Points& B) {
+  return (A - B).rowwise().norm().maxCoeff();
+}
+
+struct Evaluation {
+  double energy;
+  Eigen::VectorXd gx;
+  BlendDerivatives b;
+};
+
+Evaluation evaluate(Objective& obj, const Points& X, const Eigen::VectorXd& w, HessianKind kind,
+                    SparseMatrix* H = nullptr) {
+  obj.setWeights(w);
+  Assembler a(obj, std::vector<char>(obj.mesh().numVertices(), 0), true);
+  Evaluation e;
+  e.energy = a.evaluate(X, &e.gx, kind, nullptr, nullptr, &e.b);
+  if (H) *H = a.hessian();
+  return e;
+}
+
+// A small bar, two examples (a half arc bend and a twist) and a perturbed bent state.
+class Learning : public ::testing::Test {
+ protected:
+  Learning() : mesh_(makeBar(2, 2, 4, 1.0, 1.0, 2.0)) {
+    examples_ = {bendBar(mesh_.rest(), 2.0, M_PI / 4), twistAboutVertical(mesh_.rest(), 60.0, 2.0)};
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(-0.03, 0.03);
+    X_ = bendBar(mesh_.rest(), 2.0, 0.5);
+    for (int i = 0; i < X_.size(); ++i) X_.data()[i] += u(rng);
+  }
+  TetMesh mesh_;
+  std::vector<Points> examples_;
+  Points X_;
+};
+
+TEST_F(Learning, WeightGradientAndHessiansMatchFiniteDifferences) {
+  Objective obj = learningObjective(mesh_, mesh_, examples_, true, Metric::LSD);
+  const Eigen::Vector3d w(0.5, 0.4, 0.3);
+  const Evaluation e = evaluate(obj, X_, w, HessianKind::Exact);
+  ASSERT_TRUE(std::isfinite(e.energy));
+  const double h = 1e-6;
+  for (int i = 0; i < 3; ++i) {
+    const Eigen::Vector3d wp = w + h * Eigen::Vector3d::Unit(i), wm = w - h * Eigen::Vector3d::Unit(i);
+    const Evaluation ep = evaluate(obj, X_, wp, HessianKind::Exact);
+    const Evaluation em = evaluate(obj, X_, wm, HessianKind::Exact);
+    EXPECT_NEAR(e.b.gradient(i), (ep.energy - em.energy) / (2 * h), 1e-7);
+    const Eigen::VectorXd ww = (ep.b.gradient - em.b.gradient) / (2 * h);
+    for (int j = 0; j < 3; ++j) EXPECT_NEAR(e.b.ww(j, i), ww(j), 1e-6 * (1 + std::abs(ww(j))));
+    // d2E/dx dw_i: the change of the position gradient with w_i ...
+    const Eigen::VectorXd xw = (ep.gx - em.gx) / (2 * h);
+    EXPECT_LT((e.b.xw.col(i) - xw).norm(), 1e-6 * (1 + xw.norm()));
+  }
+  // ... and of the weight gradient with each position (the same block, transposed).
+  for (int r = 0; r < X_.size(); r += 7) {
+    Points Xp = X_, Xm = X_;
+    Xp.data()[r] += h;
+    Xm.data()[r] -= h;
+    const Eigen::VectorXd dg = (evaluate(obj, Xp, w, HessianKind::None).b.gradient -
+                                evaluate(obj, Xm, w, HessianKind::None).b.gradient) /
+                               (2 * h);
+    EXPECT_LT((e.b.xw.row(r).transpose() - dg).norm(), 1e-6 * (1 + dg.norm())) << "row " << r;
+  }
+}
+
+TEST_F(Learning, ProjectedJointHessianIsPositiveSemiDefinite) {
+  Objective obj = learningObjective(mesh_, mesh_, examples_, true, Metric::LSD);
+  SparseMatrix H;
+  const Evaluation e = evaluate(obj, X_, Eigen::Vector3d(0.2, 0.9, 0.4), HessianKind::Projected, &H);
+  const int m = static_cast<int>(H.rows());
+  Eigen::MatrixXd K(m + 3, m + 3);
+  K.topLeftCorner(m, m) = Eigen::MatrixXd(H);
+  K.topRightCorner(m, 3) = e.b.xw;
+  K.bottomLeftCorner(3, m) = e.b.xw.transpose();
+  K.bottomRightCorner(3, 3) = e.b.ww;
+  const double lowest = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(K).eigenvalues()(0);
+  EXPECT_GT(lowest, -1e-10 * K.diagonal().maxCoeff());
+}
+
+TEST_F(Learning, BlendBoundIsWhereTheFirstBlendTurnsSingular) {
+  Objective obj = learningObjective(mesh_, mesh_, examples_, true, Metric::LSD);
+  const Eigen::Vector3d dw(-1.0, 0.2, -0.3);  // away from the rest pose: some blend degenerates
+  const double t = obj.blendBound(dw, 1e6);
+  ASSERT_LT(t, 1e6);
+  double lowest_before = 1e300, lowest_after = 1e300;
+  for (int k = 0; k < static_cast<int>(obj.terms().size()); ++k) {
+    const Eigen::Vector3d w = obj.weights();
+    lowest_before = std::min(lowest_before, Eigen::SelfAdjointEigenSolver<Mat3>(
+                                                obj.blend(k, w + (1 - 1e-9) * t * dw))
+                                                .eigenvalues()(0));
+    lowest_after = std::min(lowest_after, Eigen::SelfAdjointEigenSolver<Mat3>(
+                                              obj.blend(k, w + (1 + 1e-6) * t * dw))
+                                              .eigenvalues()(0));
+  }
+  EXPECT_GT(lowest_before, 0.0);
+  EXPECT_LT(lowest_after, 0.0);
+  EXPECT_THROW(obj.setWeights(obj.weights() + 1.01 * t * dw), std::invalid_argument);
+}
+
+// The constraints of the bar edits: bottom end anchored, top end moved to `top` (#V by 3 of
+// which the top end's rows are used).
+Constraints topTo(const TetMesh& bar, const Points& top, double L) {
+  const std::vector<int> handle = verticesWhere(bar, 2, L);
+  Points targets(handle.size(), 3);
+  for (size_t k = 0; k < handle.size(); ++k) targets.row(k) = top.row(handle[k]);
+  Constraints c;
+  c.addAnchors(verticesWhere(bar, 2, 0.0), bar.rest());
+  c.addHandle(handle, targets);
+  return c;
+}
+
+// Fig. 8: examples rest + the bar bent 90 degrees at an elbow; the handle moved to where the
+// bent example has its top face.
+TEST(LearningFigures, ReproducesTheBentExampleWherePlainDeformationDoesNot) {
+  const double L = 4.0;
+  const TetMesh bar = makeBar(3, 3, 12, 1.0, 1.0, L);
+  const Points bent = bendBar(bar.rest(), L, M_PI / 2, true);
+  const SolverOptions opt;
+
+  const SolveResult plain = solve(Objective(bar, Metric::LSD), topTo(bar, bent, L), bar.rest(), opt);
+  ASSERT_EQ(plain.status, Status::Converged) << plain.message;
+  const double plain_error = maxDistance(plain.positions, bent);
+
+  const Objective learned_obj = learningObjective(bar, bar, {bent}, true, Metric::LSD);
+  const SolveResult learned = solve(learned_obj, topTo(bar, bent, L), bar.rest(), opt);
+  ASSERT_EQ(learned.status, Status::Converged) << learned.message;
+  EXPECT_EQ(invertedTets(bar, learned.positions), 0);
+  const double error = maxDistance(learned.positions, bent);
+  std::printf("Fig. 8: learned error %.2e, plain %.3f (bar length %.0f); weights %.4f %.4f; "
+              "%d iterations (plain %d)\n",
+              error, plain_error, L, learned.weights(0), learned.weights(1), learned.iterations,
+              plain.iterations);
+  EXPECT_LT(error, 0.01 * L);
+  EXPECT_GT(plain_error, 0.05 * L);
+  EXPECT_NEAR(learned.weights(1), 1.0, 1e-3);
+
+  // Part-way: the top face where a 45 degree elbow has it gives a shape in between.
+  const Points half = bendBar(bar.rest(), L, M_PI / 4, true);
+  const SolveResult between = solve(learned_obj, topTo(bar, half, L), bar.rest(), opt);
+  ASSERT_EQ(between.status, Status::Converged) << between.message;
+  EXPECT_EQ(invertedTets(bar, between.positions), 0);
+  EXPECT_GT(between.weights(1), 0.2);
+  EXPECT_LT(between.weights(1), 0.8);
+  EXPECT_LT(maxDistance(between.positions, half), maxDistance(plain.positions, bent));
+  std::printf("Fig. 8 part-way: weights %.4f %.4f, error against the 45 degree elbow %.3f\n",
+              between.weights(0), between.weights(1), maxDistance(between.positions, half));
+}
+
+}  // namespace
+}  // namespace tetdeform
