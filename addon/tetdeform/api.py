@@ -362,9 +362,11 @@ class DeformResult:
     positions of the points the anchors and handles index (the embedded points under an
     embedding, else = positions); stats: the solver's figures and the quality of positions
     (handle_error is that of the solver's last iterate); tet_energy: (#T,) per-tet Psi(J);
-    problem: the Deformation solved."""
+    problem: the Deformation solved; weights: the blend weights of a learning solve (the rest
+    pose first when it is an example), else None."""
 
     def __init__(self, positions, points, stats, tet_energy, energy_history):
+        self.weights = None
         self.positions = positions
         self.points = points
         self.stats = stats
@@ -402,11 +404,17 @@ class Deformation:
     is kept under axial load too (0: the paper's metric; DEFAULT_VOLUME_STIFFNESS is the value
     to offer). tet_scale: a (#T, 3, 3) array of per-tet target maps U (finite, det > 0, e.g.
     from region_scale): each tet then minimises L(J U^-1), i.e. prefers to grow by U (the
-    paper's Sec. 5.1, Fig. 5). With an embedding they are the cage's tets."""
+    paper's Sec. 5.1, Fig. 5). With an embedding they are the cage's tets.
+
+    examples: a list of example poses (#V, 3) of the mesh (or cage) makes the solve deformation
+    learning (the paper's Sec. 5.4, Eq. 9): the edit then follows the examples' style, and the
+    blend weights are solved for with the positions (result.weights; the rest pose is weight 0
+    when include_rest, then the examples in order). example_rest: the rest (#V, 3) of another
+    mesh with the same tets whose poses the examples are (default: this mesh's own)."""
 
     def __init__(self, mesh, anchors, handles, targets, metric="lsd", embedding=None, start=None,
                  handle_names=None, from_transforms=None, volume_stiffness=0.0, tet_scale=None,
-                 **options):
+                 examples=None, example_rest=None, include_rest=True, **options):
         if not isinstance(mesh, TetMesh):
             raise ValueError(f"mesh must be a TetMesh, got {type(mesh).__name__}")
         if embedding is not None and embedding.num_cage_vertices != mesh.num_vertices:
@@ -414,6 +422,8 @@ class Deformation:
         self.mesh, self.embedding, self.metric = mesh, embedding, _metric(metric)
         self.volume_stiffness = _volume_stiffness(volume_stiffness, self.metric)
         self.tet_scale = _tet_scale(tet_scale, mesh)
+        self.examples, self.example_rest = _examples(mesh, examples, example_rest)
+        self.include_rest = bool(include_rest)
         self.start = mesh.vertices if start is None else _points(start, "start", mesh.num_vertices)
         self.options = _solver_options(options)
         count = embedding.num_points if embedding is not None else mesh.num_vertices
@@ -494,7 +504,8 @@ class Deformation:
         """Runs the solver (the GIL is released meanwhile). progress(iteration, energy) may
         return False to stop; cancel is a CancelToken another thread may set."""
         r = _native.solve(self.mesh._native, self.constraints, self.start, self.metric,
-                          self.options, progress, cancel, self.volume_stiffness, self.tet_scale)
+                          self.options, progress, cancel, self.volume_stiffness, self.tet_scale,
+                          self.examples, self.example_rest, self.include_rest)
         if r["status"] == "invalid_input":
             raise ValueError(r["message"])
         # The solver counts the iterations it took to carry the handles all the way (0: never).
@@ -512,7 +523,32 @@ class Deformation:
         points = self.embedding.apply(positions) if self.embedding is not None else positions
         result = DeformResult(positions, points, stats, quality["tet_energy"], r["energy_history"])
         result.problem = self
+        if self.examples:
+            result.weights = r["weights"]
+            stats["weights"] = [float(x) for x in r["weights"]]
         return result
+
+
+def _examples(mesh, examples, example_rest):
+    """(list of example poses, source rest or None) for learning, checked: each (#V, 3) and
+    finite, none the rest pose itself and no two the same (a pose given twice, or the rest
+    again, leaves its weights undetermined)."""
+    if examples is None:
+        return [], None
+    if not isinstance(examples, (list, tuple)) or len(examples) == 0:
+        raise ValueError("examples must be a non-empty list of (#V, 3) poses")
+    rest = (mesh.vertices if example_rest is None
+            else _points(example_rest, "example_rest", mesh.num_vertices))
+    poses = [_points(x, f"example {i}", mesh.num_vertices) for i, x in enumerate(examples)]
+    size = float(np.ptp(rest, axis=0).max()) or 1.0
+    for i, pose in enumerate(poses):
+        if np.abs(pose - rest).max() <= 1e-9 * size:
+            raise ValueError(f"example {i} is the rest pose itself: it teaches nothing (the rest "
+                             "pose is already an example with include_rest)")
+        for j in range(i):
+            if np.abs(pose - poses[j]).max() <= 1e-9 * size:
+                raise ValueError(f"examples {j} and {i} are the same pose")
+    return poses, (None if example_rest is None else rest)
 
 
 def _held_cage_vertices(embedding, groups, tolerance=1e-8, sample=32):

@@ -2,7 +2,10 @@
 #include <atomic>
 #include <memory>
 
+#include <pybind11/stl.h>
+
 #include "bindings.h"
+#include "tetdeform/learning.h"
 #include "tetdeform/metrics.h"
 #include "tetdeform/solver.h"
 
@@ -121,6 +124,7 @@ py::dict resultDict(SolveResult&& r) {
   d["solve_seconds"] = r.solve_seconds;
   d["seconds"] = r.total_seconds;
   d["linear_solver"] = r.linear_solver;
+  d["weights"] = std::move(r.weights);
   return d;
 }
 
@@ -139,11 +143,20 @@ void bindSolver(py::module_& m) {
       "solve",
       [](const TetMesh& mesh, const Constraints& constraints, const Points& start,
          const std::string& metric, SolverOptions options, py::object progress, CancelToken* cancel,
-         double volume_stiffness, const py::object& tet_scale) {
+         double volume_stiffness, const py::object& tet_scale,
+         const std::vector<Points>& examples, const py::object& example_rest, bool include_rest) {
         const std::vector<Mat3> U = toTetMatrices(tet_scale, mesh.numTets(), "tet_scale");
-        const Objective objective(
-            mesh, U.empty() ? deformationTerms(mesh) : scaledDeformationTerms(mesh, U),
-            metricFromName(metric), volume_stiffness);
+        Objective objective(mesh,
+                            U.empty() ? deformationTerms(mesh) : scaledDeformationTerms(mesh, U),
+                            metricFromName(metric), volume_stiffness);
+        if (!examples.empty()) {
+          const TetMesh source = example_rest.is_none()
+                                     ? mesh
+                                     : TetMesh(example_rest.cast<Points>(), mesh.tets());
+          objective.setBlend(
+              learningStretches(source, examples, include_rest),
+              learningStartWeights(static_cast<int>(examples.size()), include_rest));
+        }
         ProgressBridge bridge(progress);
         if (!progress.is_none()) {
           options.progress = [&bridge](int it, double e) { return bridge(it, e); };
@@ -160,12 +173,15 @@ void bindSolver(py::module_& m) {
       py::arg("mesh"), py::arg("constraints"), py::arg("start"), py::arg("metric") = "lsd",
       py::arg("options") = SolverOptions(), py::arg("progress") = py::none(),
       py::arg("cancel") = nullptr, py::arg("volume_stiffness") = 0.0,
-      py::arg("tet_scale") = py::none(),
+      py::arg("tet_scale") = py::none(), py::arg("examples") = std::vector<Points>(),
+      py::arg("example_rest") = py::none(), py::arg("include_rest") = true,
       "Minimises the distortion energy of mesh from start subject to constraints, with the GIL "
       "released. progress(iteration, energy) may return False to stop; cancel is a "
       "CancelToken; volume_stiffness adds kappa (log det J)^2 per tet; tet_scale, a (#T, 3, 3) "
-      "array of per-tet target maps U, minimises Psi(J U^-1) (Fig. 5). Returns a dict with "
-      "positions and the solver's figures.");
+      "array of per-tet target maps U, minimises Psi(J U^-1) (Fig. 5); examples, poses (#V, 3) "
+      "of a source with the mesh's tets and rest example_rest (default the mesh's own), make it "
+      "deformation learning (Eq. 9), the rest pose an example too when include_rest. Returns a "
+      "dict with positions, the blend weights (learning) and the solver's figures.");
 }
 
 }  // namespace tetdeform::python

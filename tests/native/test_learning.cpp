@@ -45,6 +45,40 @@ Points bendBar(const Points& X, double L, double turn, bool elbow = false) {
   return Y;
 }
 
+// X turned about the bar's axis (x = y = 0.5) by phi(z) radians at height z.
+template <class Angle>
+Points twistBar(const Points& X, Angle phi) {
+  Points Y = X;
+  for (int v = 0; v < X.rows(); ++v) {
+    const double a = phi(X(v, 2)), x = X(v, 0) - 0.5, y = X(v, 1) - 0.5;
+    Y(v, 0) = 0.5 + std::cos(a) * x - std::sin(a) * y;
+    Y(v, 1) = 0.5 + std::sin(a) * x + std::cos(a) * y;
+  }
+  return Y;
+}
+
+double smoothstep(double s) {
+  s = std::clamp(s, 0.0, 1.0);
+  return s * s * (3 - 2 * s);
+}
+
+// The rotation angle (degrees) of the best rigid fit (Kabsch) of the rows `rows` of A onto
+// those of B.
+double turnDegrees(const Points& A, const Points& B, const std::vector<int>& rows) {
+  Vec3 ca = Vec3::Zero(), cb = Vec3::Zero();
+  for (int v : rows) {
+    ca += A.row(v).transpose() / rows.size();
+    cb += B.row(v).transpose() / rows.size();
+  }
+  Mat3 H = Mat3::Zero();
+  for (int v : rows) H += (A.row(v).transpose() - ca) * (B.row(v).transpose() - cb).transpose();
+  Eigen::JacobiSVD<Mat3> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Mat3 D = Mat3::Identity();
+  D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1.0 : 1.0;
+  const Mat3 R = svd.matrixV() * D * svd.matrixU().transpose();
+  return std::acos(std::clamp((R.trace() - 1) / 2, -1.0, 1.0)) * 180.0 / M_PI;
+}
+
 int invertedTets(const TetMesh& mesh, const Points& X) {
   int n = 0;
   for (int t = 0; t < mesh.numTets(); ++t)
@@ -197,6 +231,72 @@ TEST(LearningFigures, ReproducesTheBentExampleWherePlainDeformationDoesNot) {
   EXPECT_LT(maxDistance(between.positions, half), maxDistance(plain.positions, bent));
   std::printf("Fig. 8 part-way: weights %.4f %.4f, error against the 45 degree elbow %.3f\n",
               between.weights(0), between.weights(1), maxDistance(between.positions, half));
+}
+
+// Fig. 9: one example bent 90 degrees at an elbow and twisted 45; the handle follows the bend's
+// motion only. The result bends like the example (its elbow, not the plain deformation's even
+// arc) and keeps little of its twist. (With a 90 degree twist the twist's shear fights the
+// handle: the example then gets weight 0.35 and the elbow is lost; docs/learning.md.)
+TEST(LearningFigures, ExtractsTheBendFromABentAndTwistedExample) {
+  const double L = 4.0;
+  const TetMesh bar = makeBar(3, 3, 12, 1.0, 1.0, L);
+  const Points bent = bendBar(bar.rest(), L, M_PI / 2, true);
+  const Points example = bendBar(twistAboutVertical(bar.rest(), 45.0, L), L, M_PI / 2, true);
+  const Constraints c = topTo(bar, bent, L);
+  const SolveResult plain = solve(Objective(bar, Metric::LSD), c, bar.rest());
+  const SolveResult learned =
+      solve(learningObjective(bar, bar, {example}, true, Metric::LSD), c, bar.rest());
+  ASSERT_EQ(plain.status, Status::Converged) << plain.message;
+  ASSERT_EQ(learned.status, Status::Converged) << learned.message;
+  EXPECT_EQ(invertedTets(bar, learned.positions), 0);
+  const std::vector<int> low = verticesWhere(bar, 2, L / 4), mid = verticesWhere(bar, 2, L / 2);
+  const double example_twist = turnDegrees(bent, example, mid);
+  const double learned_twist = turnDegrees(bent, learned.positions, mid);
+  auto offBend = [&](const Points& X) { return maxDistance(X, bent); };
+  std::printf("Fig. 9: mid-bar twist: example %.1f, learned %.1f, plain %.1f degrees; turn at "
+              "a quarter of the bar: elbow 0, learned %.1f, plain %.1f; off the elbow: learned "
+              "%.3f, plain %.3f; weights %.3f %.3f\n",
+              example_twist, learned_twist, turnDegrees(bent, plain.positions, mid),
+              turnDegrees(bar.rest(), learned.positions, low),
+              turnDegrees(bar.rest(), plain.positions, low), offBend(learned.positions),
+              offBend(plain.positions), learned.weights(0), learned.weights(1));
+  EXPECT_NEAR(example_twist, 22.5, 0.5);
+  EXPECT_LT(learned_twist, 0.25 * example_twist);
+  EXPECT_LT(offBend(learned.positions), offBend(plain.positions));
+  EXPECT_LT(turnDegrees(bar.rest(), learned.positions, low),
+            0.7 * turnDegrees(bar.rest(), plain.positions, low));
+  EXPECT_GT(learned.weights(1), 0.5);
+}
+
+// Fig. 10: two examples, the upper half twisted one way and the lower half the other; turning
+// the top handle twists the upper part more than the lower, and past the example extrapolates.
+TEST(LearningFigures, LearnsWhereTheTwistGoesAndExtrapolates) {
+  const double L = 4.0;
+  const TetMesh bar = makeBar(3, 3, 12, 1.0, 1.0, L);
+  const double quarter = M_PI / 2;
+  const Points upper = twistBar(bar.rest(), [&](double z) { return quarter * smoothstep(2 * z / L - 1); });
+  const Points lower = twistBar(bar.rest(), [&](double z) { return -quarter * smoothstep(2 * z / L); });
+  const Objective obj = learningObjective(bar, bar, {upper, lower}, true, Metric::LSD);
+  const std::vector<int> mid = verticesWhere(bar, 2, L / 2), top = verticesWhere(bar, 2, L);
+  const Vec3 centre(0.5, 0.5, L);
+  for (const double degrees : {60.0, 135.0}) {
+    const Constraints c =
+        test::barConstraints(bar, test::rotationAbout(centre, Vec3::UnitZ(), degrees * M_PI / 180));
+    const SolveResult learned = solve(obj, c, bar.rest());
+    const SolveResult plain = solve(Objective(bar, Metric::LSD), c, bar.rest());
+    ASSERT_EQ(learned.status, Status::Converged) << learned.message;
+    ASSERT_EQ(plain.status, Status::Converged) << plain.message;
+    EXPECT_EQ(invertedTets(bar, learned.positions), 0);
+    const double lower_turn = turnDegrees(bar.rest(), learned.positions, mid);
+    const double plain_lower = turnDegrees(bar.rest(), plain.positions, mid);
+    std::printf("Fig. 10, top turned %.0f: lower half turns %.1f (plain %.1f), upper %.1f; "
+                "weights %.3f %.3f %.3f\n",
+                degrees, lower_turn, plain_lower, degrees - lower_turn, learned.weights(0),
+                learned.weights(1), learned.weights(2));
+    EXPECT_LT(lower_turn, 0.25 * degrees);
+    EXPECT_GT(plain_lower, 0.4 * degrees);
+    if (degrees > 90.0) EXPECT_GT(learned.weights(1), 1.0);  // past the example
+  }
 }
 
 }  // namespace
