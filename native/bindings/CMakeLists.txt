@@ -6,7 +6,7 @@ find_package(Python 3.7 REQUIRED COMPONENTS Interpreter Development.Module)
 find_package(pybind11 2.6 CONFIG REQUIRED)
 
 pybind11_add_module(_native module.cpp bind_mesh.cpp bind_solver.cpp bind_meshing.cpp
-                    bind_applications.cpp bind_transfer.cpp)
+                    bind_applications.cpp bind_transfer.cpp bind_meshik.cpp)
 target_link_libraries(_native PRIVATE tetdeform)
 target_compile_options(_native PRIVATE -Wall -Wextra)
 # scripts/package.sh bundles the shared libraries the module needs in tetdeform/lib/. DT_RPATH

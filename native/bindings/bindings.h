@@ -29,6 +29,7 @@ void bindSolver(py::module_& m);
 void bindMeshing(py::module_& m);
 void bindApplications(py::module_& m);
 void bindTransfer(py::module_& m);
+void bindMeshik(py::module_& m);
 
 // A flag another Python thread sets to stop a running solve (the solver polls it each iteration).
 struct CancelToken {

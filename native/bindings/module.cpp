@@ -70,4 +70,5 @@ PYBIND11_MODULE(_native, m) {
   tetdeform::python::bindMeshing(m);
   tetdeform::python::bindApplications(m);
   tetdeform::python::bindTransfer(m);
+  tetdeform::python::bindMeshik(m);
 }

@@ -91,7 +91,7 @@ class SerialBlas {
   int threads_;
 };
 
-class Cholesky : public LinearSolverBase {
+class Cholesky : public LinearSolverBase, public Factorization {
  public:
 #ifdef TETDEFORM_HAVE_CHOLMOD
   // An indefinite matrix is an expected outcome here (the exact Hessian is tried first, a shift
@@ -105,8 +105,7 @@ class Cholesky : public LinearSolverBase {
     x = solveFactored(b);
     return x.allFinite();
   }
-  // Factors A (lower triangle read); with definite_only no shift is tried.
-  bool factor(const SparseMatrix& A, bool definite_only) {
+  bool factor(const SparseMatrix& A, bool definite_only) override {
     if (!analyzed_ || A.nonZeros() != nnz_) {
       llt_.analyzePattern(A);
       analyzed_ = true;
@@ -123,10 +122,9 @@ class Cholesky : public LinearSolverBase {
     }
     return false;
   }
-  // Solves with the last successful factorization.
-  Eigen::VectorXd solveFactored(const Eigen::VectorXd& b) const {
+  Eigen::MatrixXd solveFactored(const Eigen::MatrixXd& B) const override {
     const SerialBlas serial;
-    return llt_.solve(b);
+    return llt_.solve(B);
   }
   bool needsFull() const override { return false; }
   std::string name() const override {
@@ -311,6 +309,8 @@ SparseMatrix gridCoarseSpace(const Points& X, const std::vector<char>& fixed) {
 }
 
 std::unique_ptr<LinearSolverBase> makeCholesky() { return std::make_unique<Cholesky>(); }
+
+std::unique_ptr<Factorization> makeFactorization() { return std::make_unique<Cholesky>(); }
 
 std::unique_ptr<LinearSolverBase> makeConjugateGradient(int max_iterations) {
   return std::make_unique<ConjugateGradient>(max_iterations);

@@ -34,6 +34,18 @@ SparseMatrix gridCoarseSpace(const Points& X, const std::vector<char>& fixed);
 // (semi-definite A) is retried with a growing diagonal shift.
 std::unique_ptr<LinearSolverBase> makeCholesky();
 
+// One matrix factored once and solved against many right-hand sides (MeshIK's constant
+// position block): the same Cholesky as makeCholesky().
+class Factorization {
+ public:
+  virtual ~Factorization() = default;
+  // Factors A (lower triangle read); with definite_only no shift is tried. False on failure.
+  virtual bool factor(const SparseMatrix& A, bool definite_only) = 0;
+  // A^-1 B for every column of B with the last successful factorization.
+  virtual Eigen::MatrixXd solveFactored(const Eigen::MatrixXd& B) const = 0;
+};
+std::unique_ptr<Factorization> makeFactorization();
+
 // CG to relative residual `tolerance` (a member, set per solve); stops at negative curvature (for
 // indefinite A, as the paper's inexact Newton needs) and returns the iterate so far. The
 // preconditioner is 3x3 block Jacobi, plus a coarse-grid correction P (P^T A P)^-1 P^T when a
