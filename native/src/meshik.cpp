@@ -70,10 +70,10 @@ void buildIncidence(const Tets& T, int num_vertices, std::vector<int>& start,
 }
 
 // The (up to) four tets sharing a face with each tet, -1 where the face is on the boundary: the
-// other tet holding a face's three vertices is found among the tets of its first vertex.
-std::vector<std::array<int, 4>> faceNeighbours(const Tets& T, int num_vertices) {
-  std::vector<int> start, tet, corner;
-  buildIncidence(T, num_vertices, start, tet, corner);
+// other tet holding a face's three vertices is found among the tets of its first vertex
+// (incidence start and tet from buildIncidence).
+std::vector<std::array<int, 4>> faceNeighbours(const Tets& T, const std::vector<int>& start,
+                                               const std::vector<int>& tet) {
   std::vector<std::array<int, 4>> nb(T.rows(), {{-1, -1, -1, -1}});
   auto holds = [&](int e, int v) { return (T.row(e).array() == v).any(); };
   for (Eigen::Index e = 0; e < T.rows(); ++e)
@@ -103,33 +103,15 @@ Vec3 closestBranch(const Vec3& p, const Vec3& ref) {
   return best;
 }
 
-std::string exampleLabel(size_t k) { return "MeshIK example " + std::to_string(k); }
-
-}  // namespace
-
-Mat3 expRotation(const Vec3& v) {
-  Mat3 R;
-  expAndJacobian(v, R, nullptr);
-  return R;
-}
-
-Mat3 expRotationDerivative(const Vec3& v, const Vec3& dv) {
-  Mat3 R, J;
-  expAndJacobian(v, R, &J);
-  return skew(J * dv) * R;
-}
-
-std::vector<Vec3> rotationLogs(const TetMesh& mesh, const std::vector<Mat3>& R) {
-  const int nt = mesh.numTets();
-  if (static_cast<int>(R.size()) != nt)
-    throw std::invalid_argument("rotationLogs: " + std::to_string(R.size()) + " rotations for " +
-                                std::to_string(nt) + " tets");
+// rotationLogs with the face neighbours given.
+std::vector<Vec3> liftedLogs(const std::vector<Mat3>& R,
+                             const std::vector<std::array<int, 4>>& nb) {
+  const int nt = static_cast<int>(R.size());
   std::vector<Vec3> principal(nt), log(nt);
   for (int e = 0; e < nt; ++e) {
     const Eigen::AngleAxisd aa(R[e]);
     principal[e] = aa.angle() * aa.axis();
   }
-  const auto nb = faceNeighbours(mesh.tets(), mesh.numVertices());
   std::vector<int> order(nt);
   std::iota(order.begin(), order.end(), 0);
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
@@ -154,6 +136,31 @@ std::vector<Vec3> rotationLogs(const TetMesh& mesh, const std::vector<Mat3>& R) 
     }
   }
   return log;
+}
+
+std::string exampleLabel(size_t k) { return "MeshIK example " + std::to_string(k); }
+
+}  // namespace
+
+Mat3 expRotation(const Vec3& v) {
+  Mat3 R;
+  expAndJacobian(v, R, nullptr);
+  return R;
+}
+
+Mat3 expRotationDerivative(const Vec3& v, const Vec3& dv) {
+  Mat3 R, J;
+  expAndJacobian(v, R, &J);
+  return skew(J * dv) * R;
+}
+
+std::vector<Vec3> rotationLogs(const TetMesh& mesh, const std::vector<Mat3>& R) {
+  if (static_cast<int>(R.size()) != mesh.numTets())
+    throw std::invalid_argument("rotationLogs: " + std::to_string(R.size()) + " rotations for " +
+                                std::to_string(mesh.numTets()) + " tets");
+  std::vector<int> start, tet, corner;
+  buildIncidence(mesh.tets(), mesh.numVertices(), start, tet, corner);
+  return liftedLogs(R, faceNeighbours(mesh.tets(), start, tet));
 }
 
 MeshIK::MeshIK(const TetMesh& mesh, const std::vector<Points>& examples,
@@ -229,6 +236,7 @@ MeshIK::MeshIK(const TetMesh& mesh, const std::vector<Points>& examples,
   const int nw = num_weights_, first = options.include_rest ? 1 : 0;
   log_r_.assign(static_cast<size_t>(nw) * nt, Vec3::Zero());
   stretch_.assign(static_cast<size_t>(nw) * nt, Mat3::Identity());
+  std::vector<std::array<int, 4>> neighbours;  // built for the first example that needs them
   for (size_t k = 0; k < examples.size(); ++k) {
     if (!examples[k].allFinite())
       throw std::invalid_argument(exampleLabel(k) + " has non-finite positions");
@@ -245,7 +253,9 @@ MeshIK::MeshIK(const TetMesh& mesh, const std::vector<Points>& examples,
     }
     std::vector<Mat3> R(nt);
     for (int e = 0; e < nt; ++e) polar(G[e], R[e], stretch_[static_cast<size_t>(nw) * e + i]);
-    const std::vector<Vec3> logs = rotationLogs(mesh, R);
+    if (neighbours.empty())
+      neighbours = faceNeighbours(tets_, incidence_start_, incidence_tet_);
+    const std::vector<Vec3> logs = liftedLogs(R, neighbours);
     for (int e = 0; e < nt; ++e) log_r_[static_cast<size_t>(nw) * e + i] = logs[e];
   }
 
