@@ -12,6 +12,8 @@
 #include "bar_edits.h"
 #include "tetdeform/bar.h"
 #include "tetdeform/learning.h"
+#include "tetdeform/meshik.h"
+#include "tetdeform/metrics.h"
 #include "tetdeform/solver.h"
 
 namespace tetdeform {
@@ -196,6 +198,25 @@ Constraints topTo(const TetMesh& bar, const Points& top, double L) {
   return c;
 }
 
+// The stretch of Table 2 of positions X of bar.
+double stretchOf(const TetMesh& bar, const Points& X) {
+  return computeMetrics(bar, X, Metric::LSD).stretch;
+}
+
+// MeshIK (the paper's comparison) with the bottom end anchored and the top end at `top` (the
+// rows of the top vertices are used).
+MeshIKResult meshikEdit(const TetMesh& bar, const std::vector<Points>& examples, const Points& top,
+                        double L) {
+  std::vector<int> fixed = verticesWhere(bar, 2, 0.0);
+  const std::vector<int> handle = verticesWhere(bar, 2, L);
+  fixed.insert(fixed.end(), handle.begin(), handle.end());
+  Points targets(fixed.size(), 3);
+  for (size_t k = 0; k < fixed.size(); ++k) targets.row(k) = top.row(fixed[k]);
+  const MeshIKResult r = MeshIK(bar, examples, fixed).solve(targets);
+  EXPECT_EQ(r.status, Status::Converged) << r.message;
+  return r;
+}
+
 // Fig. 8: examples rest + the bar bent 90 degrees at an elbow; the handle moved to where the
 // bent example has its top face.
 TEST(LearningFigures, ReproducesTheBentExampleWherePlainDeformationDoesNot) {
@@ -220,6 +241,8 @@ TEST(LearningFigures, ReproducesTheBentExampleWherePlainDeformationDoesNot) {
   EXPECT_LT(error, 0.01 * L);
   EXPECT_GT(plain_error, 0.05 * L);
   EXPECT_NEAR(learned.weights(1), 1.0, 1e-3);
+  // MeshIK reproduces an example it can reach exactly too; the two differ part-way (below).
+  EXPECT_LT(maxDistance(meshikEdit(bar, {bent}, bent, L).positions, bent), 0.01 * L);
 
   // Part-way: the top face where a 45 degree elbow has it gives a shape in between.
   const Points half = bendBar(bar.rest(), L, M_PI / 4, true);
@@ -229,8 +252,38 @@ TEST(LearningFigures, ReproducesTheBentExampleWherePlainDeformationDoesNot) {
   EXPECT_GT(between.weights(1), 0.2);
   EXPECT_LT(between.weights(1), 0.8);
   EXPECT_LT(maxDistance(between.positions, half), maxDistance(plain.positions, bent));
-  std::printf("Fig. 8 part-way: weights %.4f %.4f, error against the 45 degree elbow %.3f\n",
-              between.weights(0), between.weights(1), maxDistance(between.positions, half));
+  const MeshIKResult meshik = meshikEdit(bar, {bent}, half, L);
+  std::printf("Fig. 8 part-way: weights %.4f %.4f, error against the 45 degree elbow %.3f; "
+              "stretch: learned %.4f, MeshIK %.4f (%d inverted), plain %.4f\n",
+              between.weights(0), between.weights(1), maxDistance(between.positions, half),
+              stretchOf(bar, between.positions), stretchOf(bar, meshik.positions),
+              meshik.inverted,
+              stretchOf(bar, solve(Objective(bar, Metric::LSD), topTo(bar, half, L), bar.rest())
+                                 .positions));
+
+  // Past the example (135 degrees with the 90 degree example) the weights extrapolate; MeshIK
+  // distorts more there by Table 2's stretch. (Part-way it is the other way round, by 0.4%.)
+  const Points far = bendBar(bar.rest(), L, 0.75 * M_PI, true);
+  const SolveResult beyond = solve(learned_obj, topTo(bar, far, L), bar.rest(), opt);
+  ASSERT_EQ(beyond.status, Status::Converged) << beyond.message;
+  EXPECT_EQ(invertedTets(bar, beyond.positions), 0);
+  EXPECT_GT(beyond.weights(1), 1.2);
+  const MeshIKResult meshik_far = meshikEdit(bar, {bent}, far, L);
+  std::printf("Fig. 8 at 135 degrees: weights %.3f %.3f; stretch: learned %.4f, MeshIK %.4f\n",
+              beyond.weights(0), beyond.weights(1), stretchOf(bar, beyond.positions),
+              stretchOf(bar, meshik_far.positions));
+  EXPECT_LT(stretchOf(bar, beyond.positions), stretchOf(bar, meshik_far.positions));
+
+  // A 180 degree elbow bends the inside of the bar tighter than its half width: no flip-free
+  // shape has that top face. Learning says so and keeps every tet; MeshIK inverts some.
+  const Points folded = bendBar(bar.rest(), L, M_PI, true);
+  const SolveResult refused = solve(learned_obj, topTo(bar, folded, L), bar.rest(), opt);
+  EXPECT_EQ(refused.status, Status::Unreachable);
+  EXPECT_EQ(invertedTets(bar, refused.positions), 0);
+  const MeshIKResult meshik_folded = meshikEdit(bar, {bent}, folded, L);
+  std::printf("Fig. 8 at 180 degrees: learning %s, MeshIK %d inverted tets\n",
+              statusName(refused.status), meshik_folded.inverted);
+  EXPECT_GT(meshik_folded.inverted, 0);
 }
 
 // Fig. 9: one example bent 90 degrees at an elbow and twisted 45; the handle follows the bend's
@@ -260,6 +313,14 @@ TEST(LearningFigures, ExtractsTheBendFromABentAndTwistedExample) {
               turnDegrees(bar.rest(), learned.positions, low),
               turnDegrees(bar.rest(), plain.positions, low), offBend(learned.positions),
               offBend(plain.positions), learned.weights(0), learned.weights(1));
+  const MeshIKResult meshik = meshikEdit(bar, {example}, bent, L);
+  std::printf("Fig. 9: stretch: learned %.4f, MeshIK %.4f (%d inverted, mid-bar twist %.1f), "
+              "plain %.4f\n",
+              stretchOf(bar, learned.positions), stretchOf(bar, meshik.positions), meshik.inverted,
+              turnDegrees(bent, meshik.positions, mid), stretchOf(bar, plain.positions));
+  // MeshIK blends the example's rotations, twist and all: its bend keeps the twist (the paper's
+  // Fig. 9(b)). By Table 2's stretch it is 4% lower here (docs/learning.md).
+  EXPECT_GT(turnDegrees(bent, meshik.positions, mid), 3 * learned_twist);
   EXPECT_NEAR(example_twist, 22.5, 0.5);
   EXPECT_LT(learned_twist, 0.25 * example_twist);
   EXPECT_LT(offBend(learned.positions), offBend(plain.positions));
@@ -289,10 +350,19 @@ TEST(LearningFigures, LearnsWhereTheTwistGoesAndExtrapolates) {
     EXPECT_EQ(invertedTets(bar, learned.positions), 0);
     const double lower_turn = turnDegrees(bar.rest(), learned.positions, mid);
     const double plain_lower = turnDegrees(bar.rest(), plain.positions, mid);
-    std::printf("Fig. 10, top turned %.0f: lower half turns %.1f (plain %.1f), upper %.1f; "
-                "weights %.3f %.3f %.3f\n",
-                degrees, lower_turn, plain_lower, degrees - lower_turn, learned.weights(0),
-                learned.weights(1), learned.weights(2));
+    Points turned = bar.rest();
+    const Mat4 T = test::rotationAbout(centre, Vec3::UnitZ(), degrees * M_PI / 180);
+    for (int v : top) turned.row(v) = (T.topLeftCorner<3, 3>() * bar.rest().row(v).transpose() +
+                                       T.topRightCorner<3, 1>()).transpose();
+    const MeshIKResult meshik = meshikEdit(bar, {upper, lower}, turned, L);
+    std::printf("Fig. 10, top turned %.0f: lower half turns %.1f (plain %.1f, MeshIK %.1f), "
+                "upper %.1f; weights %.3f %.3f %.3f; stretch: learned %.4f, MeshIK %.4f (%d "
+                "inverted), plain %.4f\n",
+                degrees, lower_turn, plain_lower, turnDegrees(bar.rest(), meshik.positions, mid),
+                degrees - lower_turn, learned.weights(0), learned.weights(1), learned.weights(2),
+                stretchOf(bar, learned.positions), stretchOf(bar, meshik.positions),
+                meshik.inverted, stretchOf(bar, plain.positions));
+    EXPECT_EQ(meshik.inverted, 0);
     EXPECT_LT(lower_turn, 0.25 * degrees);
     EXPECT_GT(plain_lower, 0.4 * degrees);
     if (degrees > 90.0) EXPECT_GT(learned.weights(1), 1.0);  // past the example
