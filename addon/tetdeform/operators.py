@@ -380,12 +380,17 @@ def gather(obj, start=None, reads=None):
                         f"{settings.metric}")
     positions, from_transforms = (None, None) if start is None else \
         _warm_start(mesh, names, start)
+    from . import learning  # it builds on this module
+    examples, example_labels = learning.examples(obj, mesh, embedding, frame,
+                                                 settings.metric.lower())
     try:
         problem = api.Deformation(mesh, anchors, groups or None, targets or None,
                                   settings.metric.lower(), embedding=embedding, start=positions,
                                   handle_names=names, from_transforms=from_transforms,
                                   volume_stiffness=settings.volume_stiffness,
-                                  tet_scale=tet_scale, mode=settings.solver_mode,
+                                  tet_scale=tet_scale, examples=examples,
+                                  include_rest=obj.tetdeform_learning.include_rest,
+                                  mode=settings.solver_mode,
                                   max_iterations=settings.max_iterations,
                                   gradient_tolerance=settings.gradient_tolerance,
                                   time_limit_seconds=settings.time_limit)
@@ -393,6 +398,7 @@ def gather(obj, start=None, reads=None):
         message = str(error)
         raise UserError(message[:1].upper() + message[1:]) from None
     problem.solve_frame = frame
+    problem.example_labels = example_labels
     return problem
 
 
@@ -473,6 +479,8 @@ def apply_result(obj, problem, result):
                                            problem.embedding)
         helpers.write_heat_map(obj.data, distortion[:count])
     _store_stats(settings, result.stats)
+    from . import learning
+    learning.store_weights(obj, result)
     return settings.stat_warning
 
 

@@ -189,6 +189,9 @@ class VIEW3D_PT_tetdeform_stats(_Sidebar, Panel):
                 ("Min det J", f"{s.stat_min_det:.4g}"),
                 ("Inverted tets", str(s.stat_inverted)),
                 ("Handle error", f"{s.stat_handle_error:.3g}"))
+        weights = context.active_object.tetdeform_learning.stat_weights
+        if weights:
+            rows += tuple(item.rsplit(" ", 1) for item in weights.split(", "))
         column = layout.column(align=True)
         for label, value in rows:
             split = column.split(factor=0.5)
