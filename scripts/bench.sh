@@ -51,6 +51,13 @@ apps=build/native/tetdeform_bench_apps
 "$apps" morph 10000 360 20 3 1 1 bench/results/apps.jsonl
 "$apps" morph 10000 360 20 3 0 0 bench/results/apps.jsonl  # without the predictor
 
+# Deformation learning (Eq. 9) from 2 and 4 example poses on ~10k and ~100k tets, against the
+# plain edit of the same handle and against MeshIK (median of 3 and of 1).
+for examples in 2 4; do
+  "$apps" learn 10000 "$examples" 3 bench/results/apps.jsonl
+  "$apps" learn 100000 "$examples" 1 bench/results/apps.jsonl
+done
+
 # Deformation transfer (Eq. 7) onto ~100k-tet targets, against the plain edit of the source.
 PYTHONPATH="$PWD/addon" OMP_WAIT_POLICY="${OMP_WAIT_POLICY:-PASSIVE}" \
   "${TETDEFORM_PYTHON:-/usr/bin/python3.11}" scripts/bench_transfer.py bench/results/apps.jsonl

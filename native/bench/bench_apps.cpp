@@ -1,10 +1,13 @@
-// Benchmarks of the applications: the chain morph (Eq. 6) of a bar and its twisted state.
+// Benchmarks of the applications: the chain morph (Eq. 6) of a bar and its twisted state, and
+// deformation learning (Eq. 9) against plain deformation of the same edit and against MeshIK.
 //   tetdeform_bench_apps morph <tets> <degrees> <samples> <repeats> <anchored 0|1>
 //                        <predictor 0|1> [out.jsonl]
+//   tetdeform_bench_apps learn <tets> <examples 1..4> <repeats> [out.jsonl]
 // The twisted state is the mesh bind of the bar's surface twisted analytically about its axis
 // (compatibleState); the morph runs from rest to it at `samples` + 1 evenly spaced samples.
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -14,6 +17,8 @@
 #include "tetdeform/bar.h"
 #include "tetdeform/compatible.h"
 #include "tetdeform/interpolation.h"
+#include "tetdeform/learning.h"
+#include "tetdeform/meshik.h"
 #include "tetdeform/metrics.h"
 
 using namespace tetdeform;
@@ -102,16 +107,107 @@ int runMorph(int tets, double degrees, int n, int repeats, bool anchored, bool p
   return m.status == Status::Converged ? 0 : 1;
 }
 
+// The 1 x 1 x 4 bar learns from up to four example poses (an elbow bend, a twist, an elbow bend
+// the other way round the axis, the opposite twist); the edit moves the top face where a 60
+// degree elbow has it, bottom anchored.
+int runLearn(int tets, int n, int repeats, const std::string& out) {
+  const TetMesh bar = makeBarWithTets(tets);
+  const double L = 4.0;
+  const Points& X = bar.rest();
+  auto mirrored = [&](const Points& P) {  // the y-z bend turned to the x-z plane
+    Points Q = P;
+    Q.col(0) = P.col(1);
+    Q.col(1) = P.col(0);
+    return Q;
+  };
+  Points swapped = mirrored(X);
+  const std::vector<Points> all{bendBar(X, L, M_PI / 2, true), twistAboutVertical(X, 90.0, L),
+                                mirrored(bendBar(swapped, L, M_PI / 2, true)),
+                                twistAboutVertical(X, -90.0, L)};
+  const std::vector<Points> examples(all.begin(), all.begin() + n);
+  const Points goal = bendBar(X, L, M_PI / 3, true);
+  const std::vector<int> bottom = verticesWhere(bar, 2, 0.0), top = verticesWhere(bar, 2, L);
+  Points targets(top.size(), 3);
+  for (size_t k = 0; k < top.size(); ++k) targets.row(k) = goal.row(top[k]);
+  Constraints c;
+  c.addAnchors(bottom, X);
+  c.addHandle(top, targets);
+
+  std::vector<double> t_plain, t_learn, t_meshik, t_meshik_setup;
+  SolveResult plain, learned;
+  MeshIKResult meshik;
+  std::vector<int> fixed = bottom;
+  fixed.insert(fixed.end(), top.begin(), top.end());
+  Points fixed_positions(fixed.size(), 3);
+  for (size_t k = 0; k < fixed.size(); ++k)
+    fixed_positions.row(k) = k < bottom.size() ? X.row(fixed[k]) : goal.row(fixed[k]);
+  for (int r = 0; r < repeats; ++r) {
+    double t0 = now();
+    plain = solve(Objective(bar, Metric::LSD), c, X);
+    t_plain.push_back(now() - t0);
+    t0 = now();
+    learned = solve(learningObjective(bar, bar, examples, true, Metric::LSD), c, X);
+    t_learn.push_back(now() - t0);
+    t0 = now();
+    const MeshIK problem(bar, examples, fixed);
+    meshik = problem.solve(fixed_positions);
+    t_meshik.push_back(now() - t0);
+    t_meshik_setup.push_back(meshik.setup_seconds);
+  }
+  std::string weights;
+  for (int i = 0; i < learned.weights.size(); ++i)
+    weights += (i ? " " : "") + std::to_string(learned.weights(i)).substr(0, 7);
+  const ResultMetrics ql = computeMetrics(bar, learned.positions, Metric::LSD),
+                      qp = computeMetrics(bar, plain.positions, Metric::LSD),
+                      qm = computeMetrics(bar, meshik.positions, Metric::LSD);
+  Record()
+      .set("case", "bar_learning")
+      .set("tets", bar.numTets())
+      .set("vertices", bar.numVertices())
+      .set("examples", n)
+      .set("threads", omp_get_max_threads())
+      .set("repeats", repeats)
+      .set("status", statusName(learned.status))
+      .set("linear_solver", learned.linear_solver)
+      .set("seconds", median(t_learn))
+      .set("iterations", learned.iterations)
+      .set("cg_iterations", learned.cg_iterations)
+      .set("element_seconds", learned.element_seconds)
+      .set("solve_seconds", learned.solve_seconds)
+      .set("plain_seconds", median(t_plain))
+      .set("plain_element_seconds", plain.element_seconds)
+      .set("plain_solve_seconds", plain.solve_seconds)
+      .set("plain_iterations", plain.iterations)
+      .set("plain_cg_iterations", plain.cg_iterations)
+      .set("ratio_to_plain", median(t_learn) / median(t_plain))
+      .set("meshik_seconds", median(t_meshik))
+      .set("meshik_setup_seconds", median(t_meshik_setup))
+      .set("meshik_iterations", meshik.iterations)
+      .set("weights", weights)
+      .set("inverted", ql.inverted)
+      .set("stretch", ql.stretch)
+      .set("plain_stretch", qp.stretch)
+      .set("meshik_stretch", qm.stretch)
+      .set("meshik_inverted", qm.inverted)
+      .set("peak_rss_mb", peakRssMb())
+      .append(out);
+  return learned.status == Status::Converged ? 0 : 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc >= 5 && std::string(argv[1]) == "learn")
+    return runLearn(std::atoi(argv[2]), std::clamp(std::atoi(argv[3]), 1, 4), std::atoi(argv[4]),
+                    argc > 5 ? argv[5] : "bench/results/apps.jsonl");
   if (argc >= 8 && std::string(argv[1]) == "morph")
     return runMorph(std::atoi(argv[2]), std::atof(argv[3]), std::atoi(argv[4]),
                     std::atoi(argv[5]), std::atoi(argv[6]) != 0, std::atoi(argv[7]) != 0,
                     argc > 8 ? argv[8] : "bench/results/apps.jsonl");
   std::fprintf(stderr,
                "usage: %s morph <tets> <degrees> <samples> <repeats> <anchored 0|1> "
-               "<predictor 0|1> [out.jsonl]\n",
-               argv[0]);
+               "<predictor 0|1> [out.jsonl]\n       %s learn <tets> <examples 1..4> <repeats> "
+               "[out.jsonl]\n",
+               argv[0], argv[0]);
   return 2;
 }

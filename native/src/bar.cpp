@@ -87,4 +87,27 @@ Points twistAboutVertical(const Points& X, double degrees, double length, double
   return Y;
 }
 
+Points bendBar(const Points& X, double length, double turn, bool elbow) {
+  auto theta = [&](double z) {
+    if (!elbow) return turn * z / length;
+    const double s = std::clamp((z / length - 0.25) / 0.5, 0.0, 1.0);
+    return turn * s * s * (3 - 2 * s);
+  };
+  Points Y = X;
+  for (int v = 0; v < X.rows(); ++v) {
+    // The centre line c(z) = integral of (sin theta, cos theta), by the midpoint rule.
+    const int steps = 400;
+    double cy = 0.0, cz = 0.0;
+    for (int k = 0; k < steps; ++k) {
+      const double a = theta((k + 0.5) * X(v, 2) / steps);
+      cy += std::sin(a) * X(v, 2) / steps;
+      cz += std::cos(a) * X(v, 2) / steps;
+    }
+    const double a = theta(X(v, 2)), u = X(v, 1) - 0.5;
+    Y(v, 1) = 0.5 + cy + u * std::cos(a);
+    Y(v, 2) = cz - u * std::sin(a);
+  }
+  return Y;
+}
+
 }  // namespace tetdeform

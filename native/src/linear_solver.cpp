@@ -13,6 +13,8 @@
 #include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cmath>
+#include <functional>
+#include <memory>
 #include <vector>
 
 namespace tetdeform {
@@ -206,6 +208,40 @@ class CoarseCorrection {
   std::unique_ptr<Cholesky> factor_ = std::make_unique<Cholesky>();
 };
 
+// Preconditioned conjugate gradients on K u = b from u: K and the preconditioner M^-1 given as
+// functions. Returns the iterations taken, or -1 at negative curvature with definite_only (else
+// it stops there with the iterate so far).
+template <class Apply, class Precondition>
+int pcg(const Apply& K, const Precondition& M, const Eigen::VectorXd& b, Eigen::VectorXd& u,
+        double tolerance, int max_it, bool definite_only) {
+  Eigen::VectorXd r = b, z, p, Kp;
+  if (!u.isZero(0.0)) {
+    K(u, Kp);
+    r -= Kp;
+  }
+  M(r, z);
+  p = z;
+  double rz = r.dot(z);
+  const double stop = tolerance * b.norm();
+  int it = 0;
+  for (; it < max_it && r.norm() > stop; ++it) {
+    K(p, Kp);
+    const double curvature = p.dot(Kp);
+    if (!(curvature > 0.0)) {  // negative curvature: keep the iterate so far, or give up
+      if (definite_only) return -1;
+      break;
+    }
+    const double alpha = rz / curvature;
+    u += alpha * p;
+    r -= alpha * Kp;
+    M(r, z);
+    const double rz_new = r.dot(z);
+    p = z + (rz_new / rz) * p;
+    rz = rz_new;
+  }
+  return it;
+}
+
 class ConjugateGradient : public LinearSolverBase {
  public:
   explicit ConjugateGradient(int max_it) : max_it_(max_it) {}
@@ -216,68 +252,121 @@ class ConjugateGradient : public LinearSolverBase {
   using LinearSolverBase::solve;
   bool solve(const SparseMatrix& A, const Eigen::MatrixXd& B, Eigen::MatrixXd& X,
              bool definite_only) override {
-    const BlockJacobi jacobi(A);
-    // The coarse operator is rebuilt only when CG has slowed down since its last rebuild: a
-    // lagged one still preconditions well, and the Galerkin product costs several CG sweeps.
-    if (P_.rows() == A.rows() && P_.cols() > 0 &&
-        (!coarse_ok_ || last_first_ > 2 * fresh_iterations_)) {
-      coarse_ok_ = coarse_.compute(A, P_, Pt_);
-      fresh_iterations_ = -1;
-    }
-    const bool two_level = coarse_ok_ && P_.rows() == A.rows();
-    auto precondition = [&](const Eigen::VectorXd& r, Eigen::VectorXd& z) {
-      jacobi.apply(r, z);
-      if (two_level) coarse_.add(r, z);
-    };
+    const Preconditioner M = prepare(A);
     const bool blocks = hasBlockStructure(A);
+    auto K = [&](const Eigen::VectorXd& u, Eigen::VectorXd& Ku) {
+      symmetricProduct(A, u, Ku, blocks);
+    };
     X.setZero(B.rows(), B.cols());
-    int total = 0, first = 0;
+    int total = 0;
     for (Eigen::Index col = 0; col < B.cols(); ++col) {
-      Eigen::VectorXd x = Eigen::VectorXd::Zero(B.rows()), r = B.col(col), z, p, Ap;
-      precondition(r, z);
-      p = z;
-      double rz = r.dot(z);
-      const double stop = tolerance * r.norm();
-      int it = 0;
-      for (; it < max_it_ && r.norm() > stop; ++it) {
-        symmetricProduct(A, p, Ap, blocks);
-        const double curvature = p.dot(Ap);
-        if (!(curvature > 0.0)) {  // negative curvature: keep the iterate so far, or give up
-          if (definite_only) return false;
-          break;
-        }
-        const double alpha = rz / curvature;
-        x += alpha * p;
-        r -= alpha * Ap;
-        precondition(r, z);
-        const double rz_new = r.dot(z);
-        p = z + (rz_new / rz) * p;
-        rz = rz_new;
-      }
+      Eigen::VectorXd x = Eigen::VectorXd::Zero(B.rows());
+      const int it = pcg(K, M, B.col(col), x, tolerance, max_it_, definite_only);
+      if (it < 0) return false;
       X.col(col) = x;
       total += it;
-      if (col == 0) first = it;
+      if (col == 0) lagCoarseGrid(it);
     }
     iterations = total;
-    // The rebuild test above compares first columns: later ones (learning's weight columns)
-    // converge at their own rates.
-    if (fresh_iterations_ < 0) fresh_iterations_ = std::max(first, 4);
-    last_first_ = first;
     return X.allFinite();
+  }
+  // One CG on the whole bordered system, preconditioned by the two-level preconditioner of A
+  // and D^-1 on the border: the Schur complement's n + 1 solves with A would each cost about
+  // as many iterations as this one.
+  bool solveBordered(const SparseMatrix& A, const Eigen::MatrixXd& C, const Eigen::MatrixXd& D,
+                     const Eigen::VectorXd& b, const Eigen::VectorXd& c, Eigen::VectorXd& x,
+                     Eigen::VectorXd& y, bool definite_only) override {
+    const Preconditioner MA = prepare(A);
+    const bool blocks = hasBlockStructure(A);
+    const Eigen::Index m = A.rows(), n = D.rows();
+    Eigen::LDLT<Eigen::MatrixXd> border(D);
+    const bool border_ok = border.info() == Eigen::Success && (border.vectorD().array() > 0).all();
+    const Eigen::VectorXd border_diagonal = D.diagonal().cwiseAbs().cwiseMax(1e-300);
+    auto K = [&](const Eigen::VectorXd& u, Eigen::VectorXd& Ku) {
+      Eigen::VectorXd Ax;
+      symmetricProduct(A, u.head(m), Ax, blocks);
+      Ku.resize(m + n);
+      Ku.head(m) = Ax + C * u.tail(n);
+      Ku.tail(n) = C.transpose() * u.head(m) + D * u.tail(n);
+    };
+    auto M = [&](const Eigen::VectorXd& r, Eigen::VectorXd& z) {
+      Eigen::VectorXd za;
+      MA(r.head(m), za);
+      z.resize(m + n);
+      z.head(m) = za;
+      z.tail(n) = border_ok ? Eigen::VectorXd(border.solve(r.tail(n)))
+                            : Eigen::VectorXd(r.tail(n).cwiseQuotient(border_diagonal));
+    };
+    Eigen::VectorXd rhs(m + n), u = Eigen::VectorXd::Zero(m + n);
+    rhs << b, c;
+    const int it = pcg(K, M, rhs, u, tolerance, max_it_, definite_only);
+    if (it < 0) return false;
+    iterations = it;
+    lagCoarseGrid(it);
+    x = u.head(m);
+    y = u.tail(n);
+    return u.allFinite();
   }
   bool needsFull() const override { return true; }
   std::string name() const override { return "cg"; }
 
  private:
+  using Preconditioner = std::function<void(const Eigen::VectorXd&, Eigen::VectorXd&)>;
+
+  // Block Jacobi of A, plus the coarse-grid correction when a coarse space is set.
+  Preconditioner prepare(const SparseMatrix& A) {
+    auto jacobi = std::make_shared<const BlockJacobi>(A);
+    // The coarse operator is rebuilt only when CG has slowed down since its last rebuild: a
+    // lagged one still preconditions well, and the Galerkin product costs several CG sweeps.
+    if (P_.rows() == A.rows() && P_.cols() > 0 &&
+        (!coarse_ok_ || last_iterations_ > 2 * fresh_iterations_)) {
+      coarse_ok_ = coarse_.compute(A, P_, Pt_);
+      fresh_iterations_ = -1;
+    }
+    const bool two_level = coarse_ok_ && P_.rows() == A.rows();
+    return [this, jacobi, two_level](const Eigen::VectorXd& r, Eigen::VectorXd& z) {
+      jacobi->apply(r, z);
+      if (two_level) coarse_.add(r, z);
+    };
+  }
+  // Records the iterations of a solve for prepare()'s rebuild test.
+  void lagCoarseGrid(int iterations) {
+    if (fresh_iterations_ < 0) fresh_iterations_ = std::max(iterations, 4);
+    last_iterations_ = iterations;
+  }
+
   int max_it_;
   SparseMatrix P_, Pt_;
   CoarseCorrection coarse_;
   bool coarse_ok_ = false;
   int fresh_iterations_ = 0;  // CG iterations of the first solve after the last rebuild
-  int last_first_ = 0;        // CG iterations of the last solve's first column
+  int last_iterations_ = 0;   // CG iterations of the last solve (its first column)
 };
 
 }  // namespace
+
+bool LinearSolverBase::solveBordered(const SparseMatrix& A, const Eigen::MatrixXd& C,
+                                     const Eigen::MatrixXd& D, const Eigen::VectorXd& b,
+                                     const Eigen::VectorXd& c, Eigen::VectorXd& x,
+                                     Eigen::VectorXd& y, bool definite_only) {
+  const Eigen::Index n = D.rows();
+  Eigen::MatrixXd R(b.size(), n + 1), Y;
+  R.col(0) = b;
+  R.rightCols(n) = C;
+  if (!solve(A, R, Y, definite_only)) return false;
+  Eigen::MatrixXd S = D - C.transpose() * Y.rightCols(n);
+  S = 0.5 * (S + S.transpose()).eval();
+  const Eigen::VectorXd rs = c - C.transpose() * Y.col(0);
+  Eigen::LLT<Eigen::MatrixXd> llt(S);
+  const double scale = std::max(S.diagonal().cwiseAbs().maxCoeff(), 1e-300);
+  for (double shift = 1e-12 * scale; llt.info() != Eigen::Success; shift *= 10.0) {
+    if (definite_only || shift > 1e6 * scale) return false;
+    llt.compute(S + shift * Eigen::MatrixXd::Identity(n, n));
+  }
+  y = llt.solve(rs);
+  x = Y.col(0) - Y.rightCols(n) * y;
+  return x.allFinite() && y.allFinite();
+}
 
 // Free vertices per coarse node: 64 (four times coarser per axis) measured fastest on the bar
 // benchmark, against 27 and 125.

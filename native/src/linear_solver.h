@@ -25,6 +25,14 @@ class LinearSolverBase {
     x = X.col(0);
     return ok;
   }
+  // Solves the bordered system [A C; C^T D] [x; y] = [b; c] (C #rows(A) by n, D n by n):
+  // learning's positions and blend weights. By default through the Schur complement
+  // D - C^T A^-1 C (n + 1 solves with one factorization of A); with definite_only an indefinite
+  // complement is a failure, else it is shifted until it factors.
+  virtual bool solveBordered(const SparseMatrix& A, const Eigen::MatrixXd& C,
+                             const Eigen::MatrixXd& D, const Eigen::VectorXd& b,
+                             const Eigen::VectorXd& c, Eigen::VectorXd& x, Eigen::VectorXd& y,
+                             bool definite_only);
   // True when the solver needs both triangles of A.
   virtual bool needsFull() const = 0;
   virtual std::string name() const = 0;

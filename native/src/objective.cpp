@@ -6,10 +6,10 @@
 #include <string>
 
 #include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 
 #include "parallel.h"
+#include "tetdeform/flip_bound.h"
 
 namespace tetdeform {
 
@@ -109,17 +109,13 @@ Mat3 Objective::blend(int k, const Eigen::VectorXd& w) const {
 }
 
 double Objective::blendBound(const Eigen::VectorXd& dw, double cap) const {
-  // M + s dM stays definite until the smallest eigenvalue lambda of dM v = lambda M v (real,
-  // M definite) makes 1 + s lambda vanish: s = -1 / lambda for lambda < 0.
-  double lowest = -1.0 / cap;
+  // A symmetric M + s dM that starts definite stays so until its determinant first vanishes
+  // (its eigenvalues move continuously): the flip bound of the 3x3 pair.
+  double bound = cap;
   const int n = static_cast<int>(terms_.size());
-#pragma omp parallel for reduction(min : lowest) schedule(static) if (n >= kParallelMinimum)
-  for (int k = 0; k < n; ++k) {
-    const Eigen::GeneralizedSelfAdjointEigenSolver<Mat3> ges(blend(k, dw), blend(k, weights_),
-                                                            Eigen::EigenvaluesOnly);
-    lowest = std::min(lowest, ges.eigenvalues()(0));
-  }
-  return -1.0 / lowest;
+#pragma omp parallel for reduction(min : bound) schedule(static) if (n >= kParallelMinimum)
+  for (int k = 0; k < n; ++k) bound = std::min(bound, flipBound(blend(k, weights_), blend(k, dw), cap));
+  return bound;
 }
 
 void Objective::setWeights(const Eigen::VectorXd& w) {

@@ -187,63 +187,43 @@ class NewtonSystem {
   }
 
   // Solutions D (3 #V by k) of Z^T H Z Y = Z^T R, D = Z Y, for the k columns of R (the
-  // Newton step's right-hand side -(g + H dx), and the blend's coupling columns): zero on the
-  // fixed vertices and pinned coordinates.
+  // Newton step's right-hand side -(g + H dx)): zero on the fixed vertices and pinned
+  // coordinates.
   bool direction(const Eigen::MatrixXd& rhs_full, Eigen::MatrixXd& d, bool definite_only) {
-    const SparseMatrix& H = assembler_.hessian();
-    Eigen::MatrixXd rhs = rhs_full;
-    for (size_t i = 0; i < cs_.fixed().size(); ++i)
-      if (cs_.fixed()[i]) rhs.middleRows<3>(3 * i).setZero();
-    if (!cs_.needsBasis()) {
-      if (pinned_.empty()) return linear_.solve(H, rhs, d, definite_only);
-      // Pinned coordinates get identity rows and columns, like fixed vertices: the system
-      // keeps its 3x3 blocks (and the coarse grid applies) instead of going through Z.
-      masked_ = H;
-      for (int k : pinned_offsets_) masked_.valuePtr()[k] = 0.0;
-      for (int k : pinned_diagonal_) masked_.valuePtr()[k] = 1.0;
-      for (int i : pinned_) rhs.row(i).setZero();
-      const bool ok = linear_.solve(masked_, rhs, d, definite_only);
-      for (int i : pinned_) d.row(i).setZero();  // exactly, whatever the solver's tolerance
-      return ok;
-    }
-    const SparseMatrix& Z = cs_.basis();
-    if (Z.cols() == 0) {  // the constraints pin every unknown: nothing left to solve
-      d.setZero(rhs.rows(), rhs.cols());
+    Eigen::MatrixXd rhs = rhs_full, y;
+    const SparseMatrix& A = reduce(rhs);
+    if (rhs.rows() == 0) {  // the constraints pin every unknown: nothing left to solve
+      d.setZero(rhs_full.rows(), rhs_full.cols());
       return true;
     }
-    const SparseMatrix& reduced = reduced_.compute(H, Z, !linear_.needsFull());
-    Eigen::MatrixXd y;
-    if (!linear_.solve(reduced, Eigen::MatrixXd(Z.transpose() * rhs), y, definite_only))
-      return false;
-    d = Z * y;
+    if (!linear_.solve(A, rhs, y, definite_only)) return false;
+    d = expand(y);
     return true;
   }
 
-  // The Newton step (d, dw) in positions and blend weights:
+  // The Newton step (d, dw) in positions and blend weights, in the same reduced unknowns:
   //   [Hxx Hxw] [d ]   [rx]
   //   [Hwx Hww] [dw] = [rw]
-  // by the Schur complement of Hxx: n + 1 solves with one factorization, then an n by n one.
-  // The whole matrix is definite when Hxx and the Schur complement are; with definite_only an
-  // indefinite complement is a failure, otherwise it is shifted until it factors.
+  // The whole matrix is definite when Hxx and its Schur complement are (definite_only).
   bool blendDirection(const Eigen::VectorXd& rx, const Eigen::VectorXd& rw,
                       const BlendDerivatives& b, Eigen::VectorXd& d, Eigen::VectorXd& dw,
                       bool definite_only) {
     const Eigen::Index n = rw.size();
-    Eigen::MatrixXd R(rx.size(), n + 1), Y;
+    Eigen::MatrixXd R(rx.size(), n + 1);
     R.col(0) = rx;
     R.rightCols(n) = b.xw;
-    if (!direction(R, Y, definite_only)) return false;
-    Eigen::MatrixXd S = b.ww - b.xw.transpose() * Y.rightCols(n);
-    S = 0.5 * (S + S.transpose()).eval();
-    const Eigen::VectorXd rs = rw - b.xw.transpose() * Y.col(0);
-    Eigen::LLT<Eigen::MatrixXd> llt(S);
-    const double scale = std::max(S.diagonal().cwiseAbs().maxCoeff(), 1e-300);
-    for (double shift = 1e-12 * scale; llt.info() != Eigen::Success; shift *= 10.0) {
-      if (definite_only || shift > 1e6 * scale) return false;
-      llt.compute(S + shift * Eigen::MatrixXd::Identity(n, n));
+    const SparseMatrix& A = reduce(R);
+    Eigen::VectorXd y;
+    if (R.rows() == 0) {  // only the weights are free
+      y.resize(0);
+      Eigen::LLT<Eigen::MatrixXd> llt(b.ww);
+      if (llt.info() != Eigen::Success) return false;
+      dw = llt.solve(rw);
+    } else if (!linear_.solveBordered(A, R.rightCols(n), b.ww, R.col(0), rw, y, dw,
+                                      definite_only)) {
+      return false;
     }
-    dw = llt.solve(rs);
-    d = Y.col(0) - Y.rightCols(n) * dw;
+    d = expand(y);
     return d.allFinite() && dw.allFinite();
   }
 
@@ -254,6 +234,36 @@ class NewtonSystem {
   }
 
  private:
+  // The system matrix in the unknowns the solver may move, with R (3 #V by k) taken there:
+  // fixed vertices' rows zeroed and pinned coordinates given identity rows and columns (the
+  // 3x3 blocks, and so the coarse grid, stay), or R -> Z^T R under linear rows.
+  const SparseMatrix& reduce(Eigen::MatrixXd& R) {
+    const SparseMatrix& H = assembler_.hessian();
+    for (size_t i = 0; i < cs_.fixed().size(); ++i)
+      if (cs_.fixed()[i]) R.middleRows<3>(3 * i).setZero();
+    if (!cs_.needsBasis()) {
+      if (pinned_.empty()) return H;
+      masked_ = H;
+      for (int k : pinned_offsets_) masked_.valuePtr()[k] = 0.0;
+      for (int k : pinned_diagonal_) masked_.valuePtr()[k] = 1.0;
+      for (int i : pinned_) R.row(i).setZero();
+      return masked_;
+    }
+    const SparseMatrix& Z = cs_.basis();
+    R = Eigen::MatrixXd(Z.transpose() * R);
+    return Z.cols() == 0 ? H : reduced_.compute(H, Z, !linear_.needsFull());
+  }
+  // Displacements (3 #V by k) of solutions in reduce()'s unknowns.
+  Eigen::MatrixXd expand(const Eigen::MatrixXd& y) const {
+    if (cs_.needsBasis()) {
+      if (y.rows() == 0) return Eigen::MatrixXd::Zero(cs_.basis().rows(), y.cols());
+      return cs_.basis() * y;
+    }
+    Eigen::MatrixXd d = y;
+    for (int i : pinned_) d.row(i).setZero();  // exactly, whatever the solver's tolerance
+    return d;
+  }
+
   const ConstraintSystem& cs_;
   LinearSolverBase& linear_;
   Assembler assembler_;

@@ -19,34 +19,6 @@
 namespace tetdeform {
 namespace {
 
-// The bar [0,1] x [0,1] x [0,L] bent in the y-z plane by pure bending: the centre line's
-// tangent turns by theta(z), the cross-sections stay rigid and turn with it, so material on the
-// inside of the bend is compressed and on the outside stretched. `turn` is the final angle;
-// theta grows uniformly (an arc) or, with elbow, only in the middle half of the bar (a smooth
-// joint between two straight parts).
-Points bendBar(const Points& X, double L, double turn, bool elbow = false) {
-  auto theta = [&](double z) {
-    if (!elbow) return turn * z / L;
-    const double s = std::clamp((z / L - 0.25) / 0.5, 0.0, 1.0);
-    return turn * s * s * (3 - 2 * s);
-  };
-  Points Y = X;
-  for (int v = 0; v < X.rows(); ++v) {
-    // The centre line c(z) = integral of (sin theta, cos theta), by the midpoint rule.
-    const int steps = 400;
-    double cy = 0.0, cz = 0.0;
-    for (int k = 0; k < steps; ++k) {
-      const double a = theta((k + 0.5) * X(v, 2) / steps);
-      cy += std::sin(a) * X(v, 2) / steps;
-      cz += std::cos(a) * X(v, 2) / steps;
-    }
-    const double a = theta(X(v, 2)), u = X(v, 1) - 0.5;
-    Y(v, 1) = 0.5 + cy + u * std::cos(a);
-    Y(v, 2) = cz - u * std::sin(a);
-  }
-  return Y;
-}
-
 // X turned about the bar's axis (x = y = 0.5) by phi(z) radians at height z.
 template <class Angle>
 Points twistBar(const Points& X, Angle phi) {

@@ -22,4 +22,11 @@ std::vector<int> boxSurfaceVertices(const TetMesh& mesh, double tol = 1e-9);
 Points twistAboutVertical(const Points& X, double degrees, double length, double cx = 0.5,
                           double cy = 0.5);
 
+// X (#N by 3) of the bar [0,1] x [0,1] x [0,length] bent in the y-z plane by pure bending: the
+// centre line's tangent turns by theta(z) towards +y, the cross-sections stay rigid and turn with
+// it (the inside of the bend compressed, the outside stretched). `turn` (radians) is the final
+// angle; theta grows uniformly (a circular arc) or, with elbow, smoothly in the middle half of
+// the bar only (a joint between two straight parts).
+Points bendBar(const Points& X, double length, double turn, bool elbow = false);
+
 }  // namespace tetdeform
