@@ -301,6 +301,29 @@ TEST(LearningFigures, ExtractsTheBendFromABentAndTwistedExample) {
   EXPECT_GT(learned.weights(1), 0.5);
 }
 
+// The bordered CG (one solve for positions and weights) and the Cholesky Schur complement
+// reach the same learned edit.
+TEST(LearningFigures, BorderedCgAgreesWithCholesky) {
+  const double L = 4.0;
+  const TetMesh bar = makeBar(3, 3, 12, 1.0, 1.0, L);
+  const Points bent = bendBar(bar.rest(), L, M_PI / 2, true);
+  const Objective obj = learningObjective(
+      bar, bar, {bendBar(twistAboutVertical(bar.rest(), 45.0, L), L, M_PI / 2, true)}, true,
+      Metric::LSD);
+  SolverOptions cholesky, cg;
+  cholesky.linear = LinearSolver::Cholesky;
+  cg.linear = LinearSolver::CG;
+  cg.cg_tolerance = 1e-8;
+  const SolveResult a = solve(obj, topTo(bar, bent, L), bar.rest(), cholesky);
+  const SolveResult b = solve(obj, topTo(bar, bent, L), bar.rest(), cg);
+  ASSERT_EQ(a.status, Status::Converged) << a.message;
+  ASSERT_EQ(b.status, Status::Converged) << b.message;
+  EXPECT_EQ(b.linear_solver.substr(0, 2), "cg");
+  EXPECT_EQ(invertedTets(bar, b.positions), 0);
+  EXPECT_LT((a.weights - b.weights).norm(), 1e-5);
+  EXPECT_LT(maxDistance(a.positions, b.positions), 1e-5);
+}
+
 // Fig. 10: two examples, the upper half twisted one way and the lower half the other; turning
 // the top handle twists the upper part more than the lower, and past the example extrapolates.
 TEST(LearningFigures, LearnsWhereTheTwistGoesAndExtrapolates) {
