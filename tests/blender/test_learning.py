@@ -102,6 +102,18 @@ check_solved(bar, rest)
 check(not learning.stat_weights.startswith("Rest"), f"without the rest pose: {learning.stat_weights}")
 learning.include_rest = True
 
+print("learning: a cage bind")
+scene.bind(bar, 'VOXEL_CAGE', cage_resolution=12)
+scene.solve(bar)
+s = bar.tetdeform
+check(s.stat_status == "converged" and s.stat_inverted == 0,
+      f"the voxel cage solve converged with 0 inverted tets ({s.stat_status})")
+error = np.abs(positions(bar, "TetDeform") - example).max()
+check(error < 0.03 * LENGTH, f"through the cage the elbow is followed ({error:.3f} of {LENGTH}, the "
+                             "cage fit of the example key limits it)")
+check("Elbow" in learning.stat_weights, f"weights shown ({learning.stat_weights})")
+scene.bind(bar, 'TETRAHEDRALIZE', quality=2.0, max_volume=0.0005)
+
 print("learning: errors")
 before = positions(bar, "TetDeform")
 same = add_key(bar, "Same", rest)
