@@ -40,6 +40,7 @@ class CheckingLayout:
         module, name = idname.split(".")
         assert hasattr(getattr(bpy.ops, module), name), idname
         self.shown.append(("operator", idname))
+        return type("OperatorProperties", (), {})()  # the panel may set the operator's options
 
     def template_list(self, list_type, _list_id, data, name, active_data, active_name, **_kwargs):
         assert hasattr(bpy.types, list_type), list_type
@@ -49,7 +50,8 @@ class CheckingLayout:
 
 def draw_all(context):
     shown = []
-    for panel_class in addon.ui._classes + addon.bake._classes + addon.morph._classes:
+    for panel_class in (addon.ui._classes + addon.bake._classes + addon.morph._classes
+                        + addon.learning._classes + addon.deformation_transfer._classes):
         if not issubclass(panel_class, bpy.types.Panel) or not panel_class.poll(context):
             continue
         panel = type("Drawn", (), {"layout": CheckingLayout(shown)})()
@@ -79,4 +81,16 @@ check(("operator", "object.tetdeform_bake") in shown and ("prop", "output") in s
       "the Bake Handles panel shows its settings and button")
 check(("operator", "object.tetdeform_morph") in shown and ("list", "targets") in shown,
       "the Morph panel shows its To list and button")
+scene.clear_scene()
+bar, _ = scene.bar_scene(degrees=45)
+scene.activate(bar)
+scene.simple_deform_key(bar, 'TWIST', 45.0)
+shown = draw_all(bpy.context)
+check(("operator", "object.tetdeform_example_toggle") in shown and ("prop", "include_rest") in shown,
+      "Learn from Examples lists the shape keys to tick and the rest-pose option")
+bar.tetdeform_learning.use = True
+bpy.ops.object.tetdeform_example_toggle(key="Twist")
+scene.solve(bar)
+labels = [text for kind, text in draw_all(bpy.context) if kind == "label"]
+check("Rest" in labels and "Twist" in labels, "Last Solve lists the learned weights")
 print("test_ui: all passed")
