@@ -21,6 +21,12 @@ class TetDeformLearningSettings(PropertyGroup):
         name="Learn from Examples", default=False,
         description="Solve follows the style of the ticked shape keys (example poses), with "
                     "their blend weights solved for (the paper's deformation learning)")
+    source: bpy.props.PointerProperty(
+        name="Source", type=bpy.types.Object,
+        poll=lambda self, ob: (ob.type == 'MESH'
+                              and ob.tetdeform_learning.as_pointer() != self.as_pointer()),
+        description="Learn from the shape keys of another mesh with the same topology (its "
+                    "Basis is its rest pose); empty: the object's own shape keys")
     include_rest: BoolProperty(
         name="Rest Pose as Example", default=True,
         description="The rest pose is an example too, so that small edits stay plain "
@@ -29,12 +35,20 @@ class TetDeformLearningSettings(PropertyGroup):
     stat_weights: StringProperty(name="Weights")
 
 
+def example_object(obj):
+    """The object whose shape keys are the examples: the Source, or obj itself."""
+    return obj.tetdeform_learning.source or obj
+
+
 def candidate_keys(obj):
-    """Shape keys that may be examples: all but the reference key and the result key."""
-    keys = obj.data.shape_keys
+    """Shape keys that may be examples: all of the example object's but its reference key and
+    obj's result key."""
+    keys = example_object(obj).data.shape_keys
     if keys is None:
         return []
-    skip = {keys.reference_key.name, obj.tetdeform.result_shape_key}
+    skip = {keys.reference_key.name}
+    if example_object(obj) == obj:
+        skip.add(obj.tetdeform.result_shape_key)
     return [k for k in keys.key_blocks if k.name not in skip]
 
 
@@ -44,34 +58,39 @@ def candidate_keys(obj):
 _STATES = {}
 
 
-def _tet_state(obj, mesh, embedding, frame, key, metric):
-    positions = helpers.shape_key_positions(key)
-    signature = (obj.name, key.name, hash(positions.tobytes()), hash(mesh.vertices.tobytes()),
+def _tet_state(mesh, embedding, frame, positions, label, metric):
+    signature = (hash(positions.tobytes()), hash(mesh.vertices.tobytes()),
                  None if embedding is None else hash(embedding.tet.tobytes()))
     if signature not in _STATES:
         if len(_STATES) > 64:
             _STATES.clear()
-        _STATES[signature] = shapes.tet_state(mesh, embedding, frame.points(positions),
-                                              f"the example key '{key.name}'", metric)[0]
+        _STATES[signature] = shapes.tet_state(mesh, embedding, frame.points(positions), label,
+                                              metric)[0]
     return _STATES[signature]
 
 
 def examples(obj, mesh, embedding, frame, metric):
-    """(tet states, weight labels) of the ticked example keys for gather, or (None, None) when
-    learning is off; refuses missing keys, none ticked and keys that are the rest pose."""
+    """(tet states, the source's rest state or None, weight labels) of the ticked example keys
+    for gather, or (None, None, None) when learning is off; refuses missing keys, none ticked,
+    keys that are the rest pose and a source of another topology. A Source's keys and Basis
+    become tet states of obj's bind (the same tets: the paper's X != Y case)."""
     settings = obj.tetdeform_learning
     if not settings.use:
-        return None, None
+        return None, None, None
+    source = example_object(obj)
+    if source != obj:
+        shapes.check_same_topology(obj, source, "a learning Source must have the vertices and "
+                                                "faces of the object")
     names = [e.name for e in settings.examples]
     if not names:
         raise operators.UserError("Learn from Examples is on but no example key is ticked: tick "
                                   "the shape keys to learn from, or turn learning off")
-    blocks = obj.data.shape_keys.key_blocks if obj.data.shape_keys else {}
+    blocks = source.data.shape_keys.key_blocks if source.data.shape_keys else {}
     states = []
     for name in names:
         if name not in blocks:
-            raise operators.UserError(f"The example key '{name}' no longer exists: untick it "
-                                      "in Learn from Examples")
+            raise operators.UserError(f"The example key '{name}' no longer exists in "
+                                      f"'{source.name}': untick it in Learn from Examples")
         key = blocks[name]
         moved = helpers.shape_key_positions(key) - helpers.shape_key_positions(key.relative_key)
         size = float(np.ptp(helpers.shape_key_positions(key.relative_key), axis=0).max()) or 1.0
@@ -79,9 +98,14 @@ def examples(obj, mesh, embedding, frame, metric):
             raise operators.UserError(f"The example key '{name}' is the same as Basis: it "
                                       "teaches nothing. Shape it into an example pose, or "
                                       "untick it")
-        states.append(_tet_state(obj, mesh, embedding, frame, key, metric))
+        states.append(_tet_state(mesh, embedding, frame, helpers.shape_key_positions(key),
+                                 f"the example key '{name}'", metric))
+    rest = None
+    if source != obj:
+        basis = helpers.shape_key_positions(source.data.shape_keys.reference_key)
+        rest = _tet_state(mesh, embedding, frame, basis, f"the Basis of '{source.name}'", metric)
     labels = (["Rest"] if settings.include_rest else []) + names
-    return states, labels
+    return states, rest, labels
 
 
 def store_weights(obj, result):
@@ -127,6 +151,7 @@ class VIEW3D_PT_tetdeform_learning(ui._Sidebar, Panel):
         settings = obj.tetdeform_learning
         layout = self.layout
         layout.active = settings.use
+        ui._labelled(layout, "Source", settings, "source")
         keys = candidate_keys(obj)
         if not keys:
             ui._message(layout, "Add shape keys with example poses", 'INFO')

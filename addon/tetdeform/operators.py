@@ -381,14 +381,15 @@ def gather(obj, start=None, reads=None):
     positions, from_transforms = (None, None) if start is None else \
         _warm_start(mesh, names, start)
     from . import learning  # it builds on this module
-    examples, example_labels = learning.examples(obj, mesh, embedding, frame,
-                                                 settings.metric.lower())
+    examples, example_rest, example_labels = learning.examples(obj, mesh, embedding, frame,
+                                                               settings.metric.lower())
     try:
         problem = api.Deformation(mesh, anchors, groups or None, targets or None,
                                   settings.metric.lower(), embedding=embedding, start=positions,
                                   handle_names=names, from_transforms=from_transforms,
                                   volume_stiffness=settings.volume_stiffness,
                                   tet_scale=tet_scale, examples=examples,
+                                  example_rest=example_rest,
                                   include_rest=obj.tetdeform_learning.include_rest,
                                   mode=settings.solver_mode,
                                   max_iterations=settings.max_iterations,

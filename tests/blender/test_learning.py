@@ -114,6 +114,32 @@ check(error < 0.03 * LENGTH, f"through the cage the elbow is followed ({error:.3
 check("Elbow" in learning.stat_weights, f"weights shown ({learning.stat_weights})")
 scene.bind(bar, 'TETRAHEDRALIZE', quality=2.0, max_volume=0.0005)
 
+print("learning: from another object of the same topology")
+source = bpy.data.objects.new("Thick Bar", bar.data.copy())
+bpy.context.scene.collection.objects.link(source)
+source.shape_key_clear()
+thick = rest * np.array([1.5, 1.5, 1.0])
+source.data.vertices.foreach_set("co", thick.ravel())
+add_key(source, "Elbow", elbow(thick, math.pi / 2))
+learning.source = source
+learning.examples.clear()
+tick(bar, "Elbow")
+scene.solve(bar)
+check_solved(bar, rest)
+share = float(learning.stat_weights.split("Elbow ")[1])
+check(0.5 < share < 1.5, f"the thick bar's elbow is learned ({learning.stat_weights})")
+error = np.abs(positions(bar, "TetDeform") - example).max()
+check(error < plain_error, f"and the thin bar bends more like it ({error:.3f}) than plainly "
+                           f"({plain_error:.3f})")
+other = bpy.data.objects.new("Other", bpy.data.meshes.new("Other"))
+bpy.context.scene.collection.objects.link(other)
+learning.source = other
+expect_error(bpy.ops.object.tetdeform_solve, "topology")
+learning.source = None
+learning.examples.clear()
+tick(bar, "Elbow")
+tick(bar, twist)
+
 print("learning: errors")
 before = positions(bar, "TetDeform")
 same = add_key(bar, "Same", rest)
