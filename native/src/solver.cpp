@@ -435,7 +435,14 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
     int backtracks = 0;
     for (; backtracks < 60; ++backtracks, alpha *= opt.backtrack) {
       const Points Y = step(X, d, alpha);
-      if (nw) blended->setWeights(w + alpha * dw);
+      if (nw) {
+        try {  // the bound keeps the blends definite; rounding at it is a rejected trial
+          blended->setWeights(w + alpha * dw);
+        } catch (const std::invalid_argument&) {
+          E_new = std::numeric_limits<double>::infinity();
+          continue;
+        }
+      }
       E_new = obj.energy(Y);
       if (!paper && !barrier && std::isfinite(E_new) && flatTets(mesh, Y) > 0)
         E_new = std::numeric_limits<double>::infinity();
