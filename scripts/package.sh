@@ -10,9 +10,23 @@
 # version printed below), libstdc++ and libgcc_s (every desktop Linux has them, and Blender
 # itself links them), and libgomp: Blender may already have an OpenMP runtime loaded, and a
 # second copy of one in the same process is what OpenMP warns against.
+#
+# --extension: the archive Blender 4.2+'s own `blender --command extension build` makes of the
+# same folder (files at the archive's root, dist/tetdeform-<version>-extension.zip), checked by
+# `extension validate`; needs a Blender 4.2+ on PATH (scripts/test-blender4.sh runs it in the
+# Debian 13 chroot). --no-setup packages the module already built instead of running setup.sh
+# (the chroot builds its own for its Python).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh
+extension=0 setup=1
+for arg in "$@"; do
+  case "$arg" in
+    --extension) extension=1 ;;
+    --no-setup) setup=0 ;;
+    *) echo "package: unknown argument $arg (--extension, --no-setup)" >&2; exit 1 ;;
+  esac
+done
+[ "$setup" = 0 ] || bash scripts/setup.sh
 
 VERSION="$(sed -n 's/^version = "\(.*\)"/\1/p' addon/tetdeform/blender_manifest.toml)"
 modules=(addon/tetdeform/_native*.so)
@@ -53,4 +67,17 @@ rm -f "$ZIP"
 echo "package: wrote $ZIP ($(basename "$module"), bundling ${bundled[*]})"
 glibc="$(objdump -T "$module" "$stage"/tetdeform/lib/*.so* 2>/dev/null |
          grep -o 'GLIBC_[0-9.]*' | sort -V -u | tail -n1)"
-echo "package: needs $glibc or newer, libstdc++, libgcc_s and libgomp from the system"
+glibcxx="$(objdump -T "$module" "$stage"/tetdeform/lib/*.so* 2>/dev/null |
+           grep -o 'GLIBCXX_[0-9.]*' | sort -V -u | tail -n1)"
+echo "package: needs $glibc or newer, libstdc++ with $glibcxx, libgcc_s and libgomp from the system"
+
+if [ "$extension" = 1 ]; then
+  EXT="dist/tetdeform-$VERSION-extension.zip"
+  rm -f "$EXT"
+  blender -b --factory-startup --command extension build --source-dir "$stage/tetdeform" \
+    --output-filepath "$PWD/$EXT" >/dev/null
+  for archive in "$ZIP" "$EXT"; do
+    blender -b --factory-startup --command extension validate "$archive"
+  done
+  echo "package: wrote $EXT (blender --command extension build)"
+fi

@@ -18,14 +18,12 @@ fi
 
 if compgen -G "tests/blender/test_*.py" >/dev/null; then
   echo "== Blender tests (blender -b) =="
-  for t in tests/blender/test_*.py; do
-    echo "-- $t"
-    BLENDER_USER_SCRIPTS="$PWD/tests/blender/user_scripts" \
-      blender -b --factory-startup --python-exit-code 1 --python "$t" -- --repo "$PWD"
-  done
+  bash scripts/blender-suites.sh
 fi
 echo "== zip install on a machine without TetGen and SuiteSparse (mount namespace) =="
 bash tests/install/zip_install.sh
 echo "== native and Python suites under ASan + UBSan =="
 bash scripts/test-sanitizers.sh
+echo "== Blender 4.3 (Debian 13 chroot): build, pytest, blender -b suites, extension =="
+bash scripts/test-blender4.sh
 echo "all test suites passed"

@@ -69,7 +69,7 @@ def _check_finite(obj, points, what):
     bad = helpers.first_non_finite(points)
     if bad is not None:
         raise UserError(f"Vertex {bad} of {what} has a coordinate that is not a number "
-                        f"({tuple(points[bad])}): fix or delete it in Edit Mode first")
+                        f"({tuple(points[bad].tolist())}): fix or delete it in Edit Mode first")
 
 
 def _solve_frame(obj):

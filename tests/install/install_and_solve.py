@@ -1,6 +1,9 @@
-"""Run by zip_install.sh inside Blender: installs the zip with Blender's own add-on installer
-into the (fresh) user scripts folder, enables it, prints what the installed module links, and
-bends a bar."""
+"""Run inside Blender, with a fresh user folder: prints what the installed module links and
+bends a bar through the installed add-on.
+  -- --zip Z: zip_install.sh; installs Z with Blender's own (3.4-4.1) add-on installer into
+     BLENDER_USER_SCRIPTS and enables it.
+  -- --extension: test-blender4.sh; Blender 4.2+'s `blender --command extension install-file -e`
+     installed and enabled it beforehand, as bl_ext.user_default.tetdeform."""
 import os
 import subprocess
 import sys
@@ -8,16 +11,23 @@ import sys
 import addon_utils
 import bpy
 
-zip_file = os.path.abspath(sys.argv[sys.argv.index("--zip") + 1])
-bpy.ops.preferences.addon_install(filepath=zip_file)
-module = addon_utils.enable("tetdeform", default_set=True, handle_error=lambda e: print(e))
+args = sys.argv[sys.argv.index("--") + 1:]
+if "--zip" in args:
+    zip_file = os.path.abspath(args[args.index("--zip") + 1])
+    bpy.ops.preferences.addon_install(filepath=zip_file)
+    module = addon_utils.enable("tetdeform", default_set=True, handle_error=lambda e: print(e))
+    user_folder = os.environ["BLENDER_USER_SCRIPTS"]
+else:
+    name = "bl_ext.user_default.tetdeform"
+    module = sys.modules.get(name) if name in bpy.context.preferences.addons else None
+    user_folder = bpy.utils.user_resource('EXTENSIONS')
 if module is None:
     raise RuntimeError("the installed tetdeform add-on did not enable")
 installed = os.path.dirname(module.__file__)
-if not installed.startswith(os.environ["BLENDER_USER_SCRIPTS"]):
-    raise RuntimeError(f"tetdeform was loaded from {installed}, not from the installed zip")
+if not installed.startswith(user_folder):
+    raise RuntimeError(f"tetdeform was loaded from {installed}, not from the installed package")
 native = module._native.__file__
-print(f"zip install test: installed into {installed}\nldd {os.path.basename(native)}:")
+print(f"install test: installed into {installed}\nldd {os.path.basename(native)}:")
 print(subprocess.run(["ldd", native], capture_output=True, text=True).stdout)
 
 bpy.ops.mesh.tetdeform_bar_add(cells=(4, 4, 16), size=(1.0, 1.0, 4.0))
@@ -36,5 +46,5 @@ bpy.ops.object.tetdeform_solve()
 s = bar.tetdeform
 if s.stat_status != "converged" or s.stat_inverted != 0 or s.stat_handle_error > 1e-6:
     raise RuntimeError(f"the installed add-on did not solve: {s.stat_status}")
-print(f"zip install test: passed (bar bent: {s.stat_iterations} iterations, volume ratio "
+print(f"install test: passed (bar bent: {s.stat_iterations} iterations, volume ratio "
       f"{s.stat_volume_ratio:.4f}, 0 inverted tets)")
