@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The add-on on Blender 4.3 as well as Debian 12's 3.4: Debian 13's Blender 4.3.2 (Python 3.13)
 # in a trixie chroot, made once by debootstrap and kept in TETDEFORM_CHROOT (default
-# /var/cache/tetdeform/trixie, outside the repository). In it, the project is built for Python
+# /var/cache/tetdeform/trixie, outside the repository; TETDEFORM_MIRROR, a Debian mirror URL for
+# debootstrap, defaults to debootstrap's own). In it, the project is built for Python
 # 3.13 into build-trixie/ (the checkout itself is mounted read-only), then pytest and every
 # tests/blender/test_*.py run under Blender 4.3, the extension package is validated by
 # `blender --command extension validate`, installed and enabled with `extension install-file`,
@@ -114,8 +115,11 @@ phase
 # The checkout is read-only, build-trixie/ writable, and the add-on folder and dist/ are
 # build-trixie's.
 mkdir -p build-trixie/addon/tetdeform build-trixie/dist dist "$CHROOT/repo"
-rm -rf build-trixie/addon/tetdeform/*.py build-trixie/addon/tetdeform/*.toml
-cp addon/tetdeform/*.py addon/tetdeform/blender_manifest.toml build-trixie/addon/tetdeform/
+# The add-on's source files (what git has or would add, none of the host's build products), over
+# whatever an earlier run copied; the 3.13 module stays, so the build is only redone when needed.
+find build-trixie/addon/tetdeform -mindepth 1 -maxdepth 1 ! -name '_native*.so' -exec rm -rf {} +
+(cd addon && git ls-files -co --exclude-standard tetdeform | tar -cf - -T -) |
+  tar -C build-trixie/addon -xf -
 mount --bind "$PWD" "$CHROOT/repo"
 mount -o remount,bind,ro "$CHROOT/repo"
 mount --bind "$PWD/build-trixie" "$CHROOT/repo/build-trixie"
