@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 #include <map>
 #include <numeric>
 #include <random>
@@ -139,6 +140,25 @@ TEST(VoxelCage, LooseVerticesAndBadInput) {
   }
 }
 
+// Found by tests/fuzz/fuzz_cage (corpus files cage/extent-overflow-*): points 1e308 apart made
+// the extent and the voxel numbers infinite, and converting those to int is undefined.
+TEST(VoxelCage, PointsSpanningBeyondTheLargestNumberAreRefused) {
+  Points V(2, 3);
+  V << -1e308, 0, 0, 1e308, 1, 1;
+  for (const auto& build : {std::function<void()>([&] { voxelCage(V, Triangles(0, 3)); }),
+                            std::function<void()>([&] { boxCage(V, 4, 0.0); })}) {
+    try {
+      build();
+      ADD_FAILURE() << "an infinite extent was accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("span more than the largest number"), std::string::npos)
+          << e.what();
+    }
+  }
+  // Within range but padded beyond it.
+  EXPECT_THROW(boxCage(V * 0.5, 4, 1.0), std::invalid_argument);
+}
+
 TEST(BoxCage, IsAConformingGrid) {
   const Surface s = shapes::cube(Vec3::Zero(), Vec3(2, 1, 1));
   const TetrahedralizeResult cage = boxCage(s.V, 4, 0.05);
@@ -255,6 +275,20 @@ TEST(Embedding, OutsidePointsUseTheNearestTet) {
   const Vec3 x2 = cage.vertices.row(cage.tets(e.tet[2], 0));
   EXPECT_LE((x2 - Vec3(1, 0, 0.52)).norm(), std::sqrt(3.0) / 3 + 1e-12);
   EXPECT_LE((x3 - Vec3(1, 0, 0.52)).norm(), std::sqrt(3.0) / 3 + 1e-12);
+}
+
+// Found by tests/fuzz/fuzz_cage (corpus file cage/far-point-overflow): a point so far away
+// that every squared distance overflows found no nearest triangle and read boundary face -1.
+TEST(Embedding, PointsBeyondSquaredDistanceOverflowStillGetATet) {
+  const TetrahedralizeResult cage = boxCage(shapes::cube().V, 2, 0);
+  Points P(2, 3);
+  P << 3e200, 0.5, 0.5, -1e300, 1e300, 2e-300;
+  const Embedding e = embed(cage.vertices, cage.tets, P);
+  EXPECT_EQ(e.outside, 2);
+  for (const int t : e.tet) {
+    EXPECT_GE(t, 0);
+    EXPECT_LT(t, cage.tets.rows());
+  }
 }
 
 TEST(Embedding, NegativelyOrientedCageTetsAreHandled) {

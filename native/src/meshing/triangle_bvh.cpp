@@ -78,12 +78,14 @@ std::pair<int, double> TriangleBvh::nearest(const Vec3& p) const {
   while (!stack.empty()) {
     const auto [box_d, id] = stack.back();
     stack.pop_back();
-    if (box_d >= best_d) continue;
+    // Points some 1e154 away overflow every squared distance to infinity: then the first
+    // triangle reached is taken (all are equally "near"), never none.
+    if (best >= 0 && box_d >= best_d) continue;
     const Node& node = nodes_[id];
     if (node.left < 0) {
       for (int i = node.begin; i < node.end; ++i) {
         const double d = distanceSquared(order_[i], p);
-        if (d < best_d) {
+        if (best < 0 || d < best_d) {
           best_d = d;
           best = order_[i];
         }

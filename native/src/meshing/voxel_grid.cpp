@@ -19,6 +19,11 @@ constexpr double kMaxVoxels = 1 << 24;
 
 VoxelGrid::VoxelGrid(const Vec3& lo, const Vec3& hi, int resolution, int pad) {
   const Vec3 extent = hi - lo;
+  // Coordinates some 1e308 apart overflow the extent; no voxel size can be derived from it.
+  if (!extent.allFinite())
+    throw std::invalid_argument("cage grid: the points span more than the largest number (" +
+                                std::to_string(lo.minCoeff()) + " to " +
+                                std::to_string(hi.maxCoeff()) + ")");
   // A hair larger than exact so round-off cannot add a voxel along the longest side; a box of
   // zero size (a single point) gets unit voxels.
   h = extent.maxCoeff() > 0 ? extent.maxCoeff() / resolution * (1 + 1e-9) : 1.0;
@@ -42,8 +47,9 @@ VoxelGrid::VoxelGrid(const Vec3& lo, const Vec3& hi, int resolution, int pad) {
 
 std::array<int, 3> VoxelGrid::voxelOf(const Vec3& p) const {
   std::array<int, 3> v;
+  // Clamped before the conversion: a far point's voxel number need not fit an int.
   for (int k = 0; k < 3; ++k)
-    v[k] = std::clamp(static_cast<int>(std::floor((p(k) - origin(k)) / h)), 0, n[k] - 1);
+    v[k] = static_cast<int>(std::clamp(std::floor((p(k) - origin(k)) / h), 0.0, n[k] - 1.0));
   return v;
 }
 

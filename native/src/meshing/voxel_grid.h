@@ -16,7 +16,8 @@ struct VoxelGrid {
 
   // Grid covering box [lo, hi] with `resolution` (>= 1) voxels along its longest side (cubic
   // voxels, other sides rounded up), plus pad (>= 0) voxels on every side, centred on the box.
-  // Throws std::invalid_argument when that is more than 2^24 voxels.
+  // Throws std::invalid_argument when that is more than 2^24 voxels or the box's extent
+  // overflows.
   VoxelGrid(const Vec3& lo, const Vec3& hi, int resolution, int pad);
 
   int index(int i, int j, int k) const { return (i * n[1] + j) * n[2] + k; }
