@@ -39,4 +39,6 @@ endif()
 
 if(TETDEFORM_BUILD_PYTHON AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bindings/CMakeLists.txt)
   add_subdirectory(bindings)
+  # The mesher lives next to the module (TETDEFORM_MODULE_DIR is defined by bindings/).
+  add_subdirectory(tools)
 endif()

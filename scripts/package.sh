@@ -25,6 +25,9 @@ if [ "${#modules[@]}" -ne 1 ]; then
   exit 1
 fi
 module="${modules[0]}"
+# TetGen runs in this executable beside the module (addon/tetdeform/mesher.py); same RPATH.
+mesher=addon/tetdeform/tetdeform_mesher
+[ -x "$mesher" ] || { echo "package: $mesher was not built" >&2; exit 1; }
 
 stage="$(mktemp -d)"
 trap 'rm -rf "$stage"' EXIT
@@ -32,7 +35,7 @@ trap 'rm -rf "$stage"' EXIT
   tar -C "$stage" -xf -
 mkdir -p "$stage/tetdeform/lib/licenses"
 
-# Every library the loader resolves for the module, less the system ones named above.
+# Every library the loader resolves for the module or the mesher, less the system ones above.
 system='^(linux-vdso|ld-linux|libc\.so|libm\.so|libpthread|libdl|librt|libstdc\+\+|libgcc_s|libgomp)'
 bundled=()
 while read -r name path; do
@@ -44,13 +47,13 @@ while read -r name path; do
   if [ -n "$package" ] && [ -f "/usr/share/doc/$package/copyright" ]; then
     cp "/usr/share/doc/$package/copyright" "$stage/tetdeform/lib/licenses/$package.txt"
   fi
-done < <(ldd "$module" | awk '$2 == "=>" && $3 ~ /^\// {print $1, $3}')
+done < <(ldd "$module" "$mesher" | awk '$2 == "=>" && $3 ~ /^\// {print $1, $3}' | sort -u)
 
 mkdir -p dist
 ZIP="dist/tetdeform-$VERSION.zip"
 rm -f "$ZIP"
 (cd "$stage" && zip -qr "$OLDPWD/$ZIP" tetdeform)
 echo "package: wrote $ZIP ($(basename "$module"), bundling ${bundled[*]})"
-glibc="$(objdump -T "$module" "$stage"/tetdeform/lib/*.so* 2>/dev/null |
+glibc="$(objdump -T "$module" "$mesher" "$stage"/tetdeform/lib/*.so* 2>/dev/null |
          grep -o 'GLIBC_[0-9.]*' | sort -V -u | tail -n1)"
 echo "package: needs $glibc or newer, libstdc++, libgcc_s and libgomp from the system"

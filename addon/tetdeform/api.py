@@ -18,6 +18,8 @@ import sys
 
 import numpy as np
 
+from . import mesher
+
 
 def _load_failure(error):
     """What to tell the user when _native does not load, by its real cause: a shared library
@@ -234,18 +236,23 @@ def check_surface(V, F, check_self_intersections=True):
     return _native.check_surface(V, F, 0.0, bool(check_self_intersections))
 
 
-def tetrahedralize(V, F, quality=2.0, max_volume=0.0, max_relative_volume=0.0):
+def tetrahedralize(V, F, quality=2.0, max_volume=0.0, max_relative_volume=0.0, time_limit=None,
+                   cancel=None):
     """Tets filling the closed manifold triangle surface V (#V, 3), F (#F, 3) with TetGen.
 
     quality bounds the radius-edge ratio (0: no refinement); max_volume bounds tet volumes
     (absolute), max_relative_volume as a fraction of the bounding box (0: no bound). No Steiner
-    points are put on the surface, so vertex i of the result is vertex i of V."""
+    points are put on the surface, so vertex i of the result is vertex i of V.
+
+    TetGen runs in a child process (mesher.py): a crash or hang in it raises RuntimeError here.
+    time_limit: seconds it may take (None: mesher.DEFAULT_TIME_LIMIT, 120); cancel: a
+    CancelToken whose cancel() stops it from another thread."""
     V, F = _surface(V, F)
     if quality < 0 or max_volume < 0 or max_relative_volume < 0:
         raise ValueError("quality, max_volume and max_relative_volume must be >= 0")
     try:
-        built = _native.tetrahedralize(V, F, float(quality), float(max_volume),
-                                       float(max_relative_volume))
+        built = mesher.run("tetrahedralize", V, F, float(quality), float(max_volume),
+                           float(max_relative_volume), time_limit=time_limit, cancel=cancel)
     except ValueError as error:
         hint = "Open or non-manifold meshes need a cage: use cage(V, F)."
         raise ValueError(f"{error} {hint}") from None
@@ -253,13 +260,14 @@ def tetrahedralize(V, F, quality=2.0, max_volume=0.0, max_relative_volume=0.0):
 
 
 def cage(V, F=None, kind="voxel", resolution=None, margin=1, padding=0.05, quality=2.0,
-         max_volume=0.0, max_relative_volume=0.0):
+         max_volume=0.0, max_relative_volume=0.0, time_limit=None, cancel=None):
     """A tet cage to deform instead of a mesh TetGen cannot take; embed() the mesh into it.
 
     kind "voxel": the voxels surface V, F touches and encloses, `resolution` (16) voxels along
     the longest side, dilated by `margin`; "box": a grid of `resolution` (4) cells over the
     bounding box of V grown by `padding`; "user": V, F is the user's own closed cage surface,
-    tetrahedralized with quality, max_volume and max_relative_volume as in tetrahedralize()."""
+    tetrahedralized with quality, max_volume, max_relative_volume, time_limit and cancel as in
+    tetrahedralize()."""
     if kind == "box":
         return TetMesh._from_native_tuple(
             _native.box_cage(_points(V, "V"), int(resolution or 4), float(padding)))
@@ -273,8 +281,11 @@ def cage(V, F=None, kind="voxel", resolution=None, margin=1, padding=0.05, quali
         return TetMesh._from_native_tuple(_native.voxel_cage(V, F, resolution, int(margin)))
     if kind == "user":
         try:
-            built = _native.user_cage(V, F, float(quality), float(max_volume),
-                                      float(max_relative_volume))
+            # The cage's own vertices need not survive: Steiner points on its surface let TetGen
+            # meet the quality and volume bounds even for a low-poly cage.
+            built = mesher.run("user_cage", V, F, float(quality), float(max_volume),
+                               float(max_relative_volume), preserve_surface=False,
+                               time_limit=time_limit, cancel=cancel)
         except ValueError as error:
             raise ValueError(f"the user cage must be a closed manifold surface: {error}") from None
         return TetMesh._from_native_tuple(built)

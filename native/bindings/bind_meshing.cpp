@@ -1,9 +1,8 @@
-// Surface checks, TetGen tetrahedralization, cages and the embedding of points in a cage.
+// Surface checks, voxel and box cages and the embedding of points in a cage.
 #include "bindings.h"
 #include "tetdeform/cage.h"
 #include "tetdeform/embedding.h"
 #include "tetdeform/surface_check.h"
-#include "tetdeform/tetrahedralize.h"
 
 namespace tetdeform::python {
 
@@ -13,18 +12,7 @@ py::tuple resultTuple(TetrahedralizeResult&& r) {
   return py::make_tuple(std::move(r.vertices), std::move(r.tets), r.num_surface_vertices);
 }
 
-TetrahedralizeOptions tetgenOptions(double quality, double max_volume, double max_relative_volume,
-                                    bool preserve_surface, double weld_tolerance) {
-  TetrahedralizeOptions o;
-  o.quality = quality;
-  o.max_volume = max_volume;
-  o.max_relative_volume = max_relative_volume;
-  o.preserve_surface = preserve_surface;
-  o.weld_tolerance = weld_tolerance;
-  return o;
-}
-
-// TetGen's and the cage builders' shared signature: surface in, (vertices, tets, #surface) out.
+// The cage builders' shared signature: surface in, (vertices, tets, #surface) out.
 template <typename Build>
 py::tuple buildReleased(Build build) {
   TetrahedralizeResult r;
@@ -68,32 +56,9 @@ void bindSurfaceCheck(py::module_& m) {
       "Merges vertices within tolerance: (V, F, map from input to welded vertex).");
 }
 
-void bindTetrahedralize(py::module_& m) {
-  m.def(
-      "tetrahedralize",
-      [](const Points& V, const Triangles& F, double quality, double max_volume,
-         double max_relative_volume, bool preserve_surface, double weld_tolerance) {
-        const TetrahedralizeOptions o = tetgenOptions(quality, max_volume, max_relative_volume,
-                                                      preserve_surface, weld_tolerance);
-        return buildReleased([&] { return tetrahedralize(V, F, o); });
-      },
-      py::arg("V"), py::arg("F"), py::arg("quality") = 2.0, py::arg("max_volume") = 0.0,
-      py::arg("max_relative_volume") = 0.0, py::arg("preserve_surface") = true,
-      py::arg("weld_tolerance") = 0.0,
-      "Tets filling a closed manifold surface: (vertices, tets, num_surface_vertices); the "
-      "first num_surface_vertices vertices are the input ones in order.");
-  m.def(
-      "user_cage",
-      [](const Points& V, const Triangles& F, double quality, double max_volume,
-         double max_relative_volume) {
-        // The cage's own vertices need not survive: Steiner points on its surface let TetGen
-        // meet the quality and volume bounds even for a low-poly cage.
-        const TetrahedralizeOptions o =
-            tetgenOptions(quality, max_volume, max_relative_volume, false, 0.0);
-        return buildReleased([&] { return userCage(V, F, o); });
-      },
-      py::arg("V"), py::arg("F"), py::arg("quality") = 2.0, py::arg("max_volume") = 0.0,
-      py::arg("max_relative_volume") = 0.0, "The user's closed cage surface, tetrahedralized.");
+void bindCages(py::module_& m) {
+  // TetGen itself runs in the tetdeform_mesher process (native/tools/, addon/tetdeform/mesher.py),
+  // never in this one: a crash or hang inside it must not take the caller down.
   m.def(
       "voxel_cage",
       [](const Points& V, const Triangles& F, int resolution, int margin) {
@@ -178,7 +143,7 @@ void bindEmbedding(py::module_& m) {
 
 void bindMeshing(py::module_& m) {
   bindSurfaceCheck(m);
-  bindTetrahedralize(m);
+  bindCages(m);
   bindEmbedding(m);
 }
 
