@@ -6,7 +6,8 @@ cd "$(dirname "$0")/.."
 # libopenblas0-openmp: CHOLMOD's supernodal factorization is dense BLAS; the reference BLAS is
 # several times slower, and the OpenMP build shares our OpenMP threads instead of spinning its own.
 PACKAGES=(g++ cmake ninja-build libeigen3-dev libtet1.5-dev pybind11-dev python3-dev python3-numpy
-          python3-pytest libsuitesparse-dev libopenblas0-openmp libgtest-dev blender zip)
+          python3-pytest libsuitesparse-dev libopenblas0-openmp libgtest-dev blender zip
+          clang-14 libclang-rt-14-dev libomp-14-dev)  # the last three: libFuzzer (scripts/fuzz.sh)
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

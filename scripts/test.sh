@@ -28,4 +28,6 @@ echo "== zip install on a machine without TetGen and SuiteSparse (mount namespac
 bash tests/install/zip_install.sh
 echo "== native and Python suites under ASan + UBSan =="
 bash scripts/test-sanitizers.sh
+echo "== libFuzzer targets, a few seconds each on their corpora (crash inputs replayed) =="
+bash scripts/fuzz.sh 5
 echo "all test suites passed"

@@ -1,0 +1,20 @@
+# libFuzzer targets (scripts/fuzz.sh): a project of its own, so that the library is built again
+# with clang's coverage instrumentation and sanitizers in a build directory of its own.
+cmake_minimum_required(VERSION 3.18)
+project(tetdeform_fuzz LANGUAGES CXX)
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(TETDEFORM_USE_CHOLMOD ON)
+set(TETDEFORM_BUILD_BENCH OFF)
+set(TETDEFORM_BUILD_PYTHON OFF)
+set(sanitizers "-fsanitize=address,undefined -fno-sanitize-recover=undefined")
+set(CMAKE_CXX_FLAGS "${CMAKE_CXX_FLAGS} -fsanitize=fuzzer-no-link ${sanitizers} -fno-omit-frame-pointer")
+add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../../native native)
+
+foreach(target tetrahedralize cage solver)
+  add_executable(fuzz_${target} fuzz_${target}.cpp)
+  target_include_directories(fuzz_${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../native)
+  target_link_libraries(fuzz_${target} PRIVATE tetdeform)
+  target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)
+endforeach()
