@@ -19,6 +19,9 @@ if not installed.startswith(os.environ["BLENDER_USER_SCRIPTS"]):
 native = module._native.__file__
 print(f"zip install test: installed into {installed}\nldd {os.path.basename(native)}:")
 print(subprocess.run(["ldd", native], capture_output=True, text=True).stdout)
+# Bind below tetrahedralizes the bar's surface in this executable (unpacked without its mode bits).
+print(f"ldd {os.path.basename(module.mesher.EXECUTABLE)}:")
+print(subprocess.run(["ldd", module.mesher.EXECUTABLE], capture_output=True, text=True).stdout)
 
 bpy.ops.mesh.tetdeform_bar_add(cells=(4, 4, 16), size=(1.0, 1.0, 4.0))
 bar = bpy.context.active_object
