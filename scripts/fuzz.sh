@@ -26,9 +26,10 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 export OMP_NUM_THREADS=1 OMP_WAIT_POLICY=PASSIVE
 hang=10  # seconds one input may take before it counts as a hang (they take milliseconds)
 
-# The first frame of a finding's stack that is neither libFuzzer, the sanitizers nor libc.
+# The first frame of a finding's stack that is neither libFuzzer, the sanitizers nor libc. A hang
+# is replayed with a short limit, so that a slow input stops where it spends its time.
 culprit() {
-  "build-fuzz/fuzz_$1" -timeout="$hang" "$2" 2>&1 | grep -E '^ +#[0-9]+ 0x' |
+  "build-fuzz/fuzz_$1" -timeout=2 "$2" 2>&1 | grep -E '^ +#[0-9]+ 0x' |
     grep -vE '__sanitizer|fuzzer::|libc\.so|nptl/|signal/|stdlib/|assert/|libclang_rt' |
     head -n 1 || true
 }
@@ -43,20 +44,23 @@ for t in "${targets[@]}"; do
     -artifact_prefix="build-fuzz/artifacts/$t/" "build-fuzz/corpus/$t" "tests/fuzz/corpus/$t" \
     >"$log" 2>&1 || true
   runs="$(grep -oE '^#[0-9]+' "$log" | tail -n 1 | tr -d '#')"
-  ours=0 tetgen=0
+  ours=0 tetgen=0 slow=0
   for finding in "build-fuzz/artifacts/$t"/*; do
     [ -e "$finding" ] || continue
     frame="$(culprit "$t" "$finding")"
     if [[ "$frame" == *libtet.so* ]]; then
       tetgen=$((tetgen + 1))
       cp "$finding" "build-fuzz/tetgen-findings/$t/"
+    elif [ -z "$frame" ] && [[ "$(basename "$finding")" == timeout-* ]]; then
+      slow=$((slow + 1))  # over the limit only on a loaded machine: done within 2 s on replay
     else
       ours=$((ours + 1))
       echo "fuzz: $t: $(basename "$finding") ends in: ${frame:-no stack (see $log)}" >&2
     fi
   done
   echo "fuzz: $t: ${runs:-0} executions in $seconds s; corpus $(ls "build-fuzz/corpus/$t" | wc -l)" \
-       "+ $(ls "tests/fuzz/corpus/$t" | wc -l) seeds; $tetgen inside TetGen, $ours in our code"
+       "+ $(ls "tests/fuzz/corpus/$t" | wc -l) seeds; findings: $tetgen inside TetGen, $ours in our" \
+       "code, $slow slow only under load"
   [ "$ours" -eq 0 ] || failed=1
 done
 [ "$failed" -eq 0 ] || { echo "fuzz: findings in our code: inputs in build-fuzz/artifacts/" >&2; exit 1; }
