@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets of tests/fuzz/ (clang, -fsanitize=fuzzer,address,undefined, in
 # build-fuzz/) and fuzzes each for SECONDS (default 10) from its corpus tests/fuzz/corpus/<target>/,
-# which holds every crash input found in our code so far, so that each run replays them first.
+# which holds every crash input found in our code so far; each run replays all of it first.
 # New inputs go to build-fuzz/corpus/<target>/, findings to build-fuzz/artifacts/.
 #
 # Fuzzing goes on after a finding (fork mode), and every finding is replayed afterwards to see
@@ -39,6 +39,14 @@ for t in "${targets[@]}"; do
   rm -rf "build-fuzz/artifacts/$t"
   mkdir -p "build-fuzz/corpus/$t" "build-fuzz/artifacts/$t" "build-fuzz/tetgen-findings/$t"
   log="build-fuzz/fuzz_$t.log"
+  # Every corpus input first, each once (a short fuzzing run need not get through them all):
+  # the crash inputs kept there are regression tests.
+  if ! "build-fuzz/fuzz_$t" -runs=0 -timeout="$hang" -rss_limit_mb=2560 "tests/fuzz/corpus/$t" \
+      >"build-fuzz/replay_$t.log" 2>&1; then
+    tail -n 40 "build-fuzz/replay_$t.log"
+    echo "fuzz: $t: an input of tests/fuzz/corpus/$t fails again (build-fuzz/replay_$t.log)" >&2
+    exit 1
+  fi
   "build-fuzz/fuzz_$t" -fork=1 -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1 \
     -max_total_time="$seconds" -timeout="$hang" -rss_limit_mb=2560 -max_len=4096 \
     -artifact_prefix="build-fuzz/artifacts/$t/" "build-fuzz/corpus/$t" "tests/fuzz/corpus/$t" \
