@@ -8,7 +8,7 @@ cd "$(dirname "$0")/.."
 # debootstrap: scripts/test-blender4.sh makes a Debian 13 chroot with it to test on Blender 4.3.
 PACKAGES=(g++ cmake ninja-build libeigen3-dev libtet1.5-dev pybind11-dev python3-dev python3-numpy
           python3-pytest libsuitesparse-dev libopenblas0-openmp libgtest-dev blender zip
-          debootstrap)
+          debootstrap clang-14 libclang-rt-14-dev libomp-14-dev)  # clang: libFuzzer (fuzz.sh)
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
