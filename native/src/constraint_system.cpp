@@ -37,31 +37,15 @@ ConstraintSystem::ConstraintSystem(const Constraints& c, const Points& rest, con
   const int nv = static_cast<int>(rest.rows());
   fixed_.assign(nv, 0);
   fixed_point_.assign(nv, -1);
-  for (size_t g = 0; g < c.groups.size(); ++g) {
-    const PointGroup& group = c.groups[g];
-    groups_.push_back(&group);
-    if (!group.use_transform &&
-        group.targets.rows() != static_cast<Eigen::Index>(group.points.size()))
-      throw std::invalid_argument("constraint group " + std::to_string(g) + " has " +
-                                  std::to_string(group.points.size()) + " points but " +
-                                  std::to_string(group.targets.rows()) + " targets");
-    if (!group.use_transform && !group.targets.allFinite())
-      throw std::invalid_argument("constraint group " + std::to_string(g) +
-                                  " has non-finite targets");
-    Vec3 centre = Vec3::Zero();
-    for (const MeshPoint& p : group.points) {
+  for (size_t g = 0; g < c.groups.size(); ++g)
+    for (const MeshPoint& p : c.groups[g].points) {
       for (int k = 0; k < 4; ++k)
         if (p.vertex[k] >= nv || (p.vertex[k] < 0 && p.weight[k] != 0.0))
           throw std::invalid_argument("constraint group " + std::to_string(g) + " names vertex " +
                                       std::to_string(p.vertex[k]) + " out of range");
-      points_.push_back({p, static_cast<int>(g), p.position(start), p.position(rest)});
-      centre += group.from.topLeftCorner<3, 3>() * points_.back().rest +
-                group.from.topRightCorner<3, 1>();
+      points_.push_back({p, static_cast<int>(g), Vec3::Zero(), p.position(rest)});
     }
-    pivot_.push_back(group.points.empty() ? centre : Vec3(centre / group.points.size()));
-    if (group.use_transform)
-      max_rotation_ = std::max(max_rotation_, rotationAngle(group.from, group.to));
-  }
+  setPath(c, start);
 
   for (size_t i = 0; i < points_.size(); ++i) {
     const int v = singleVertex(points_[i].p);
@@ -178,6 +162,51 @@ ConstraintSystem::ConstraintSystem(const Constraints& c, const Points& rest, con
                            null_space[g](i, j));
   Z_.resize(3 * nv, col);
   Z_.setFromTriplets(z.begin(), z.end());
+}
+
+void ConstraintSystem::setPath(const Constraints& c, const Points& start) {
+  for (size_t g = 0; g < c.groups.size(); ++g) {  // checked before anything changes
+    const PointGroup& group = c.groups[g];
+    if (!group.use_transform &&
+        group.targets.rows() != static_cast<Eigen::Index>(group.points.size()))
+      throw std::invalid_argument("constraint group " + std::to_string(g) + " has " +
+                                  std::to_string(group.points.size()) + " points but " +
+                                  std::to_string(group.targets.rows()) + " targets");
+    if (!group.use_transform && !group.targets.allFinite())
+      throw std::invalid_argument("constraint group " + std::to_string(g) +
+                                  " has non-finite targets");
+    if (group.use_transform && !(group.from.allFinite() && group.to.allFinite()))
+      throw std::invalid_argument("constraint group " + std::to_string(g) +
+                                  " has a non-finite transform");
+  }
+  groups_.clear();
+  pivot_.clear();
+  max_rotation_ = 0.0;
+  size_t i = 0;
+  for (size_t g = 0; g < c.groups.size(); ++g) {
+    const PointGroup& group = c.groups[g];
+    groups_.push_back(&group);
+    Vec3 centre = Vec3::Zero();
+    for (size_t j = 0; j < group.points.size(); ++j, ++i) {
+      points_[i].start = points_[i].p.position(start);
+      centre += group.from.topLeftCorner<3, 3>() * points_[i].rest +
+                group.from.topRightCorner<3, 1>();
+    }
+    pivot_.push_back(group.points.empty() ? centre : Vec3(centre / group.points.size()));
+    if (group.use_transform)
+      max_rotation_ = std::max(max_rotation_, rotationAngle(group.from, group.to));
+  }
+}
+
+void ConstraintSystem::retarget(const Constraints& c, const Points& start) {
+  bool same = c.groups.size() == groups_.size();
+  for (size_t g = 0; same && g < c.groups.size(); ++g)
+    same = c.groups[g].use_transform == groups_[g]->use_transform &&
+           c.groups[g].points.size() == groups_[g]->points.size();
+  if (!same)
+    throw std::invalid_argument(
+        "the new constraints have other groups or points than the bound ones: bind again");
+  setPath(c, start);
 }
 
 void ConstraintSystem::fixUnused(const std::vector<char>& used) {

@@ -16,6 +16,11 @@ class ConstraintSystem {
   // Throws std::invalid_argument on out-of-range vertices or conflicting constraints.
   ConstraintSystem(const Constraints& c, const Points& rest, const Points& start);
 
+  // The same groups and points with new targets (or transforms), the path now starting from
+  // start: what fixed(), the linear rows and basis() depend on is kept. Throws
+  // std::invalid_argument when c has other groups or point counts.
+  void retarget(const Constraints& c, const Points& start);
+
   // #V flags: vertex fixed outright (a single-vertex point, or in no term).
   const std::vector<char>& fixed() const { return fixed_; }
   // Fixes vertices that no term touches (their Hessian rows would be empty).
@@ -41,6 +46,9 @@ class ConstraintSystem {
   const SparseMatrix& basis() const { return Z_; }
 
  private:
+  // Per group: the targets' source, the points' start positions, the transform pivots.
+  void setPath(const Constraints& c, const Points& start);
+
   struct Point {
     MeshPoint p;
     int group;

@@ -275,47 +275,69 @@ class NewtonSystem {
 
 }  // namespace
 
-SolveResult solve(const Objective& objective, const Constraints& constraints, const Points& start,
-                  const SolverOptions& opt) {
-  const auto t0 = Clock::now();
-  SolveResult res;
-  res.positions = start;
-  const TetMesh& mesh = objective.mesh();
-  // A blend's weights change the objective's terms as they move: the solve works on a copy.
-  const int nw = objective.numWeights();
-  std::optional<Objective> blended;
-  if (nw) blended.emplace(objective);
-  const Objective& obj = nw ? *blended : objective;
-  Eigen::VectorXd w = objective.weights(), dw = Eigen::VectorXd::Zero(nw);
-  res.weights = w;
-  auto invalid = [&](const std::string& why) {
-    res.status = Status::InvalidInput;
-    res.message = why;
-    res.total_seconds = since(t0);
-    return res;
-  };
-  if (std::string why = checkStart(objective, start); !why.empty()) return invalid(why);
+// Everything a solve keeps from one iteration to the next, and across target changes.
+struct Session::State {
+  State(const Objective& objective, const Constraints& c, const Points& start,
+        const SolverOptions& options);
+  // Restarts the continuation at the current positions (after new targets).
+  void restart();
+  // Iterates from t0 until done, cancelled or the time limit (0: none); with at_least_one the
+  // limit is a budget: the next iteration is predicted by the last one, and one is always run.
+  SolveResult run(double limit, Clock::time_point t0, bool at_least_one);
 
+  SolverOptions opt;
+  Objective obj;  // a copy: a blend's weights change its terms as they move
+  const TetMesh& mesh;
+  std::unique_ptr<Constraints> constraints;  // what cs points into
   std::unique_ptr<ConstraintSystem> cs;
-  try {
-    cs = std::make_unique<ConstraintSystem>(constraints, mesh.rest(), start);
-  } catch (const std::invalid_argument& e) {
-    return invalid(e.what());
-  }
+  std::unique_ptr<LinearSolverBase> linear;
+  std::string linear_name;
+  std::unique_ptr<NewtonSystem> system;
+  BlendDerivatives blend;
+  bool paper = false, barrier = false;
+  HessianKind kind = HessianKind::Projected;
+  int nw = 0;
+  Eigen::VectorXd w, dw;
+  Points X;
+  // The continuation: targets(lambda) runs from the start (lambda = 0) to the goal (lambda = 1).
+  double lambda = 0.0, max_dlambda = 1.0, dlambda = 1.0;
+  bool reached = false;
+  int stalled = 0;
+  double g_ref = -1.0;
+  bool exact_failed = false;  // the exact Hessian was indefinite at the last try
+  bool rough_failed = false;  // a prediction was cut short: solve the next ones accurately
+  int iterations = 0, reach_iterations = 0;  // since the targets were set
+  bool finished = false;                     // nothing left to do at these targets
+  Status status = Status::IterationLimit;
+  std::string message;
+  double last_iteration_seconds = 0.0;
+};
+
+Session::State::State(const Objective& objective, const Constraints& c, const Points& start,
+                      const SolverOptions& options)
+    : opt(options),
+      obj(objective),
+      mesh(obj.mesh()),
+      constraints(std::make_unique<Constraints>(c)),
+      nw(objective.numWeights()),
+      w(objective.weights()),
+      dw(Eigen::VectorXd::Zero(objective.numWeights())),
+      X(start) {
+  if (std::string why = checkStart(obj, start); !why.empty()) throw std::invalid_argument(why);
+  cs = std::make_unique<ConstraintSystem>(*constraints, mesh.rest(), start);
   std::vector<char> used(mesh.numVertices(), 0);
-  for (const Term& t : objective.terms())
+  for (const Term& t : obj.terms())
     for (int a = 0; a < 4; ++a) used[mesh.tets()(t.tet, a)] = 1;
   cs->fixUnused(used);
 
-  const bool paper = opt.mode == SolverMode::Paper;
-  const bool barrier = hasBarrier(objective.metric());
+  paper = opt.mode == SolverMode::Paper;
+  barrier = hasBarrier(obj.metric());
   int free_unknowns = 0;
   for (char f : cs->fixed()) free_unknowns += f ? 0 : 3;
   const bool use_cg = paper || opt.linear == LinearSolver::CG ||
                       (opt.linear == LinearSolver::Auto && free_unknowns >= opt.cg_threshold);
-  std::unique_ptr<LinearSolverBase> linear =
-      use_cg ? makeConjugateGradient(opt.cg_max_iterations) : makeCholesky();
-  res.linear_solver = linear->name();
+  linear = use_cg ? makeConjugateGradient(opt.cg_max_iterations) : makeCholesky();
+  linear_name = linear->name();
   // A coarse grid makes CG's iterations independent of the mesh size far more than block Jacobi
   // alone; the paper's mode keeps the paper's block-Jacobi preconditioner.
   if (use_cg && !paper && opt.coarse_grid) {
@@ -328,37 +350,52 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
     else
       P.prune([&](int row, int, double) { return !cs->pinned()[row]; });
     linear->setCoarseSpace(std::move(P));
-    res.linear_solver += "+coarse";
+    linear_name += "+coarse";
   }
-  NewtonSystem system(obj, *cs, *linear);
-  BlendDerivatives blend;
-  const HessianKind kind = paper ? HessianKind::Exact : HessianKind::Projected;
+  system = std::make_unique<NewtonSystem>(obj, *cs, *linear);
+  kind = paper ? HessianKind::Exact : HessianKind::Projected;
+  restart();
+}
 
-  // Continuation: targets(lambda) runs from the start (lambda = 0) to the goal (lambda = 1).
+void Session::State::restart() {
   // Transform paths are cut into pieces of at most 30 degrees, so that each straight sub-step
   // stays close to the rotation.
-  double lambda = 0.0;
-  const double max_dlambda = std::min(1.0, (M_PI / 6.0) / std::max(cs->maxRotation(), 1e-12));
-  double dlambda = max_dlambda;
-  bool reached = false;
-  int stalled = 0;
-  double g_ref = -1.0;
-  bool exact_failed = false;  // the exact Hessian was indefinite at the last try
-  bool rough_failed = false;  // a prediction was cut short: solve the next ones accurately
-  Points X = start;
+  lambda = 0.0;
+  max_dlambda = std::min(1.0, (M_PI / 6.0) / std::max(cs->maxRotation(), 1e-12));
+  dlambda = max_dlambda;
+  reached = false;
+  stalled = 0;
+  g_ref = -1.0;
+  exact_failed = rough_failed = false;
+  iterations = reach_iterations = 0;
+  finished = false;
+  status = Status::IterationLimit;
+  message.clear();
+}
+
+SolveResult Session::State::run(double limit, Clock::time_point t0, bool at_least_one) {
+  SolveResult res;
+  res.linear_solver = linear_name;
   double E = 0.0;  // energy at X, set by each evaluation
   Eigen::VectorXd g, hdx, d;
-  res.status = Status::IterationLimit;
+  if (!finished) status = Status::IterationLimit;
 
-  for (int it = 0; it < opt.max_iterations; ++it) {
+  for (int run_iterations = 0; !finished; ++run_iterations) {
+    if (iterations >= opt.max_iterations) {
+      status = Status::IterationLimit;
+      finished = true;
+      break;
+    }
     if ((opt.cancel && opt.cancel->load())) {
-      res.status = Status::Cancelled;
+      status = Status::Cancelled;
       break;
     }
-    if (opt.time_limit_seconds > 0 && since(t0) > opt.time_limit_seconds) {
-      res.status = Status::TimeLimit;
+    if (limit > 0 && !(at_least_one && run_iterations == 0) &&
+        since(t0) + (at_least_one ? last_iteration_seconds : 0.0) > limit) {
+      status = Status::TimeLimit;
       break;
     }
+    const auto t_iteration = Clock::now();
     const double trial = reached ? 1.0 : std::min(1.0, lambda + dlambda);
     const Points T = cs->targets(trial);
     const Eigen::VectorXd dx =
@@ -378,16 +415,16 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
     bool ok = false, used_exact = false;
     for (const HessianKind k : {try_exact ? HessianKind::Exact : kind, kind}) {
       auto te = Clock::now();
-      E = system.evaluate(X, k, dx, g, hdx, nw ? &blend : nullptr);
+      E = system->evaluate(X, k, dx, g, hdx, nw ? &blend : nullptr);
       res.element_seconds += since(te);
       auto ts = Clock::now();
       const bool definite_only = k == HessianKind::Exact && !paper;
       if (nw) {
-        ok = system.blendDirection(-(g + hdx), -(blend.gradient + blend.xw.transpose() * dx),
-                                   blend, d, dw, definite_only);
+        ok = system->blendDirection(-(g + hdx), -(blend.gradient + blend.xw.transpose() * dx),
+                                    blend, d, dw, definite_only);
       } else {
         Eigen::MatrixXd D;
-        ok = system.direction(-(g + hdx), D, definite_only);
+        ok = system->direction(-(g + hdx), D, definite_only);
         if (ok) d = D.col(0);
       }
       res.solve_seconds += since(ts);
@@ -398,17 +435,19 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
     }
     if (used_exact) ++res.exact_iterations;
     const double gnorm =
-        nw ? std::hypot(system.gradientNorm(g), blend.gradient.norm()) : system.gradientNorm(g);
+        nw ? std::hypot(system->gradientNorm(g), blend.gradient.norm()) : system->gradientNorm(g);
     if (reached) {
       if (g_ref < 0) g_ref = std::max(gnorm, 1e-300);
       if (gnorm <= opt.gradient_tolerance * g_ref) {
-        res.status = Status::Converged;
+        status = Status::Converged;
+        finished = true;
         break;
       }
     }
     if (!ok) {
-      res.status = Status::Unreachable;
-      res.message = "the linear solve failed";
+      status = Status::Unreachable;
+      message = "the linear solve failed";
+      finished = true;
       break;
     }
     d += dx;
@@ -437,7 +476,7 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
       const Points Y = step(X, d, alpha);
       if (nw) {
         try {  // the bound keeps the blends definite; rounding at it is a rejected trial
-          blended->setWeights(w + alpha * dw);
+          obj.setWeights(w + alpha * dw);
         } catch (const std::invalid_argument&) {
           E_new = std::numeric_limits<double>::infinity();
           continue;
@@ -451,7 +490,9 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
     }
     if (backtracks == 60) {
       if (reached) {  // no decrease left at machine precision
-        res.status = Status::Converged;
+        if (nw) obj.setWeights(w);
+        status = Status::Converged;
+        finished = true;
         break;
       }
       alpha = 0.0;
@@ -460,9 +501,10 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
     if (alpha > 0.0) X = step(X, d, alpha);
     if (nw) {
       if (alpha > 0.0) w += alpha * dw;
-      blended->setWeights(w);
+      obj.setWeights(w);
     }
     if (alpha >= 1.0) exact_failed = false;  // a full step: close enough to try it again
+    ++iterations;
     if (!reached) {
       // Part of the path gained: the whole sub-step, or the fraction alpha of it.
       const double gained = std::min(alpha, 1.0) * (trial - lambda);
@@ -472,7 +514,7 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
         dlambda = std::min(max_dlambda, 2.0 * dlambda);
         if (lambda >= 1.0) {
           reached = true;
-          res.reach_iterations = it + 1;
+          reach_iterations = iterations;
         }
       } else {
         // The handles went the fraction alpha of the sub-step: the path goes on from there
@@ -488,17 +530,20 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
     res.targets_reached.push_back(was_reached);
     const double decrease = E - E_new;
     E = E_new;
+    last_iteration_seconds = since(t_iteration);
     if (opt.progress && !opt.progress(res.iterations, E)) {
-      res.status = Status::Cancelled;
+      status = Status::Cancelled;
       break;
     }
     if (stalled >= opt.max_stalled_steps) {
-      res.status = Status::Unreachable;
-      res.message = "the targets cannot be reached without inverting a tet";
+      status = Status::Unreachable;
+      message = "the targets cannot be reached without inverting a tet";
+      finished = true;
       break;
     }
     if (was_reached && decrease >= 0.0 && decrease <= opt.energy_tolerance * std::abs(E)) {
-      res.status = Status::Converged;
+      status = Status::Converged;
+      finished = true;
       break;
     }
   }
@@ -506,20 +551,67 @@ SolveResult solve(const Objective& objective, const Constraints& constraints, co
   res.positions = X;
   res.weights = w;
   res.energy = obj.energy(X);
-  res.handle_error = handleError(constraints, X, mesh.rest());
-  if (res.status == Status::Converged) {
+  res.handle_error = handleError(*constraints, X, mesh.rest());
+  if (status == Status::Converged) {
     const double diag =
         (mesh.rest().colwise().maxCoeff() - mesh.rest().colwise().minCoeff()).norm();
     if (res.handle_error > 1e-6 * diag) {
-      res.status = Status::Unreachable;
-      res.message = "the targets contradict each other: least-squares handle error " +
-                    std::to_string(res.handle_error);
+      status = Status::Unreachable;
+      message = "the targets contradict each other: least-squares handle error " +
+                std::to_string(res.handle_error);
     }
   }
-  if (res.status == Status::IterationLimit && !reached)
-    res.message = "iteration limit reached before the handles reached their targets";
+  if (status == Status::IterationLimit && !reached)
+    message = "iteration limit reached before the handles reached their targets";
+  res.status = status;
+  res.message = message;
+  res.reach_iterations = reach_iterations;
   res.total_seconds = since(t0);
   return res;
+}
+
+Session::Session(const Objective& objective, const Constraints& constraints, const Points& start,
+                 const SolverOptions& options)
+    : state_(std::make_unique<State>(objective, constraints, start, options)) {}
+
+Session::~Session() = default;
+
+void Session::setConstraints(const Constraints& constraints) {
+  State& s = *state_;
+  auto next = std::make_unique<Constraints>(constraints);
+  // A transform group goes on from where it was heading; the offset of the current positions
+  // from that transform (a goal not reached yet) fades out along the new path.
+  for (size_t g = 0; g < next->groups.size() && g < s.constraints->groups.size(); ++g)
+    next->groups[g].from = s.constraints->groups[g].to;
+  s.cs->retarget(*next, s.X);
+  s.constraints = std::move(next);
+  s.restart();
+}
+
+SolveResult Session::run(double seconds) {
+  return state_->run(seconds > 0 ? seconds : state_->opt.time_limit_seconds, Clock::now(), true);
+}
+
+const Points& Session::positions() const { return state_->X; }
+
+bool Session::done() const { return state_->finished; }
+
+SolveResult solve(const Objective& objective, const Constraints& constraints, const Points& start,
+                  const SolverOptions& opt) {
+  const auto t0 = Clock::now();
+  std::unique_ptr<Session::State> state;
+  try {
+    state = std::make_unique<Session::State>(objective, constraints, start, opt);
+  } catch (const std::invalid_argument& e) {
+    SolveResult res;
+    res.positions = start;
+    res.weights = objective.weights();
+    res.status = Status::InvalidInput;
+    res.message = e.what();
+    res.total_seconds = since(t0);
+    return res;
+  }
+  return state->run(opt.time_limit_seconds, t0, false);
 }
 
 }  // namespace tetdeform

@@ -7,6 +7,7 @@
 #pragma once
 #include <atomic>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -72,6 +73,42 @@ struct SolveResult {
   double total_seconds = 0.0;
   std::string linear_solver;  // "cholmod", "ldlt", "cg"
   Eigen::VectorXd weights;    // the blend weights at positions (Objective::setBlend), else empty
+};
+
+// A solve kept alive across changes of the targets, for live editing: the constraint system,
+// the Hessian's pattern and assembly, the symbolic factorization or CG preconditioner, the
+// coarse grid, the positions and blend weights persist, and run() works within a time budget.
+class Session {
+ public:
+  // Binds objective (copied) and constraints from start (#V by 3, flip-free). Throws
+  // std::invalid_argument on input solve() reports as InvalidInput.
+  Session(const Objective& objective, const Constraints& constraints, const Points& start,
+          const SolverOptions& options = {});
+  ~Session();
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+
+  // New targets for the same groups and points: the continuation restarts from the current
+  // positions, transform groups going on from the transforms they were heading for (their
+  // `from` is ignored). Throws std::invalid_argument on other groups or bad targets.
+  void setConstraints(const Constraints& constraints);
+  // Iterates until converged, unreachable, cancelled, options.max_iterations since the last
+  // setConstraints, or `seconds` (0: options.time_limit_seconds per run): an iteration is not
+  // started when the last one says it would end past the budget, but each run takes at least
+  // one. Returns this run's figures (iterations, cg_iterations, seconds) with the current,
+  // flip-free positions; reach_iterations counts since setConstraints (0: not reached yet).
+  SolveResult run(double seconds = 0.0);
+  // The current iterate (#V by 3).
+  const Points& positions() const;
+  // True when run() has nothing left to do at the current targets (converged, or stopped for
+  // good: unreachable, invalid).
+  bool done() const;
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+  friend SolveResult solve(const Objective&, const Constraints&, const Points&,
+                           const SolverOptions&);
 };
 
 // Minimises objective from start (#V by 3, must be flip-free) subject to constraints; with a
