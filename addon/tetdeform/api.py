@@ -56,7 +56,7 @@ __all__ = ["TetMesh", "Embedding", "Deformation", "DeformResult", "CancelToken",
            "DEFAULT_VOLUME_STIFFNESS", "tetrahedralize", "cage", "embed", "deform", "metrics",
            "check_surface", "bar", "boundary_faces", "vertex_distortion", "region_scale",
            "CompatibleState", "MorphResult", "compatible_state", "fit_cage", "interpolate",
-           "morph_sequence", "deformation_gradients", "transfer", "meshik"]
+           "morph_sequence", "deformation_gradients", "transfer", "meshik", "Session"]
 
 METRICS = tuple(_native.metric_names())  # "lsd", "imr", "arap", "stretch"
 # The volume_stiffness to offer when volume matters: the bar's +-37.5% stretch keeps its volume
@@ -463,7 +463,10 @@ class Deformation:
         self._add_anchors(anchors)
         # What each group reaches, so that a later solve warm-started from this one can go on.
         self.transforms = []
+        self.handle_groups = groups  # the index arrays, and their groups in the constraints
+        self._native_groups = []
         for name, group, target, start_transform in zip(names, groups, targets, from_transforms):
+            self._native_groups.append(self.constraints.num_groups)
             self.transforms.append(self._add_handle(name, group, target, start_transform))
 
     def _start_points(self):
@@ -519,6 +522,10 @@ class Deformation:
                           self.examples, self.example_rest, self.include_rest)
         if r["status"] == "invalid_input":
             raise ValueError(r["message"])
+        return self._result(r)
+
+    def _result(self, r):
+        """The DeformResult of a native result dict r (of solve, or of a Session's last run)."""
         # The solver counts the iterations it took to carry the handles all the way (0: never).
         reached = r["reach_iterations"] > 0
         # A shape short of the targets is never handed out as if it were the deformation.
@@ -538,6 +545,101 @@ class Deformation:
             result.weights = r["weights"]
             stats["weights"] = [float(x) for x in r["weights"]]
         return result
+
+
+class Session:
+    """A Deformation kept bound while its handles move: live editing, scripted rigs.
+
+    The solver's state (constraint system, Hessian pattern, factorization or preconditioner,
+    positions, blend weights) is kept between calls. update(targets, seconds) gives the handle
+    groups new targets, of the kinds the Deformation has (a 4x4 transform or (k, 3) positions per
+    group; None keeps a group's) and iterates for about `seconds` (at least one iteration),
+    warm-started from the current positions. positions are flip-free after every call; a target
+    too far for one call is reached over several (the continuation), and once done the shape is
+    that of a fresh solve of the same targets."""
+
+    def __init__(self, problem):
+        if not isinstance(problem, Deformation):
+            raise ValueError(f"a Session binds a Deformation, got {type(problem).__name__}")
+        self.problem = problem
+        self._constraints = _native.Constraints(problem.constraints)
+        self._native = _native.Session(problem.mesh._native, self._constraints, problem.start,
+                                       problem.metric, problem.options, problem.volume_stiffness,
+                                       problem.tet_scale, problem.examples, problem.example_rest,
+                                       problem.include_rest)
+        self._last = None
+        self._points = None
+
+    def set_targets(self, targets):
+        """New targets (a list, one per handle group, None to keep it); the handles go on from
+        where they are now."""
+        p = self.problem
+        if not isinstance(targets, (list, tuple)) or len(targets) != len(p.handle_groups):
+            raise ValueError(f"{len(p.handle_groups)} handle groups need a list of "
+                             f"{len(p.handle_groups)} targets (None keeps one)")
+        checked = []
+        for name, group, kind, target in zip(p.handle_names, p.handle_groups, p.transforms,
+                                             targets):
+            if target is None:
+                checked.append(None)
+            elif kind is not None:  # a transform group: it keeps taking transforms
+                checked.append(_transform(target, f"the transform of {name}"))
+            else:
+                checked.append(_points(target, f"the targets of {name}", len(group)))
+        for index, kind, target in zip(p._native_groups, p.transforms, checked):
+            if target is None:
+                continue
+            if kind is not None:
+                self._constraints.set_transform(index, target)
+            else:
+                self._constraints.set_targets(index, target)
+        self._native.set_constraints(self._constraints)
+
+    def step(self, seconds=0.025):
+        """Iterates for about `seconds` (0: the problem's time_limit_seconds, or until done).
+        Returns the run's figures: status, iterations, cg_iterations, seconds, reached (the
+        current targets are reached), done (nothing left to do at them), handle_error."""
+        seconds = float(seconds)
+        if not seconds >= 0.0:
+            raise ValueError(f"seconds must be >= 0, got {seconds}")
+        r = self._native.run(seconds)
+        self._last = r
+        self._points = None
+        return {"status": r["status"], "iterations": r["iterations"],
+                "cg_iterations": r["cg_iterations"], "seconds": r["seconds"],
+                "reached": r["reach_iterations"] > 0, "done": self._native.done,
+                "handle_error": r["handle_error"]}
+
+    def update(self, targets=None, seconds=0.025):
+        """set_targets(targets) unless None, then step(seconds)."""
+        if targets is not None:
+            self.set_targets(targets)
+        return self.step(seconds)
+
+    done = property(lambda self: self._native.done,
+                    doc="True when the shape has settled at the current targets")
+    positions = property(lambda self: self._native.positions,
+                         doc="(#V, 3) current mesh (or cage) positions, flip-free")
+
+    def points(self, out=None):
+        """(#P, 3) positions of the points the problem indexes: the embedded points through the
+        embedding (into out, a C-contiguous float64 (#P, 3) array, when given), else the mesh's
+        own."""
+        X = self.positions
+        if self.problem.embedding is None:
+            if out is not None:
+                out[...] = X
+                return out
+            return X
+        return self.problem.embedding.apply(X, out=out)
+
+    def result(self):
+        """The DeformResult of the current positions, with the last step's figures (quality
+        measured now). ok is False until the current targets are reached."""
+        if self._last is None:
+            self.step()
+        r = dict(self._last, positions=self.positions)
+        return self.problem._result(r)
 
 
 def _examples(mesh, examples, example_rest):

@@ -34,6 +34,32 @@ LinearSolver linearSolverFromName(const std::string& name) {
 
 const char* modeName(SolverMode m) { return m == SolverMode::Paper ? "paper" : "newton"; }
 
+// The objective of solve() and Session: plain or scaled deformation terms, a learning blend.
+Objective deformationObjective(const TetMesh& mesh, const std::string& metric,
+                               double volume_stiffness, const py::object& tet_scale,
+                               const std::vector<Points>& examples,
+                               const py::object& example_rest, bool include_rest) {
+  const std::vector<Mat3> U = toTetMatrices(tet_scale, mesh.numTets(), "tet_scale");
+  Objective objective(mesh, U.empty() ? deformationTerms(mesh) : scaledDeformationTerms(mesh, U),
+                      metricFromName(metric), volume_stiffness);
+  if (!examples.empty()) {
+    const TetMesh source =
+        example_rest.is_none() ? mesh : TetMesh(example_rest.cast<Points>(), mesh.tets());
+    objective.setBlend(learningStretches(source, examples, include_rest),
+                       learningStartWeights(static_cast<int>(examples.size()), include_rest));
+  }
+  return objective;
+}
+
+PointGroup& checkGroup(Constraints& c, int group, bool transform) {
+  if (group < 0 || group >= static_cast<int>(c.groups.size()))
+    throw std::invalid_argument("no constraint group " + std::to_string(group));
+  if (c.groups[group].use_transform != transform)
+    throw std::invalid_argument("constraint group " + std::to_string(group) + " is a " +
+                                (transform ? "target" : "transform") + " group");
+  return c.groups[group];
+}
+
 void bindConstraints(py::module_& m) {
   py::class_<Constraints>(m, "Constraints",
                           "Point groups that must reach their targets: anchors, handles, points.")
@@ -78,6 +104,24 @@ void bindConstraints(py::module_& m) {
           py::arg("vertices"), py::arg("weights"), py::arg("to"),
           py::arg("from_") = Mat4::Identity(),
           "Weighted points moved by an affine transform of their rest positions.")
+      .def(py::init<const Constraints&>(), py::arg("other"), "A copy of other.")
+      .def(
+          "set_transform",
+          [](Constraints& c, int group, const Mat4& to) {
+            checkGroup(c, group, true).to = to;
+          },
+          py::arg("group"), py::arg("to"), "The final transform of a transform group.")
+      .def(
+          "set_targets",
+          [](Constraints& c, int group, const Points& targets) {
+            PointGroup& g = checkGroup(c, group, false);
+            if (targets.rows() != static_cast<Eigen::Index>(g.points.size()))
+              throw std::invalid_argument("group " + std::to_string(group) + " has " +
+                                          std::to_string(g.points.size()) + " points but " +
+                                          std::to_string(targets.rows()) + " targets");
+            g.targets = targets;
+          },
+          py::arg("group"), py::arg("targets"), "The final positions of a target group.")
       .def_property_readonly("num_points", &Constraints::numPoints)
       .def_property_readonly("num_groups", [](const Constraints& c) { return c.groups.size(); })
       .def("handle_error", &handleError, py::arg("positions"), py::arg("rest"),
@@ -145,18 +189,8 @@ void bindSolver(py::module_& m) {
          const std::string& metric, SolverOptions options, py::object progress, CancelToken* cancel,
          double volume_stiffness, const py::object& tet_scale,
          const std::vector<Points>& examples, const py::object& example_rest, bool include_rest) {
-        const std::vector<Mat3> U = toTetMatrices(tet_scale, mesh.numTets(), "tet_scale");
-        Objective objective(mesh,
-                            U.empty() ? deformationTerms(mesh) : scaledDeformationTerms(mesh, U),
-                            metricFromName(metric), volume_stiffness);
-        if (!examples.empty()) {
-          const TetMesh source = example_rest.is_none()
-                                     ? mesh
-                                     : TetMesh(example_rest.cast<Points>(), mesh.tets());
-          objective.setBlend(
-              learningStretches(source, examples, include_rest),
-              learningStartWeights(static_cast<int>(examples.size()), include_rest));
-        }
+        const Objective objective = deformationObjective(mesh, metric, volume_stiffness, tet_scale,
+                                                         examples, example_rest, include_rest);
         ProgressBridge bridge(progress);
         if (!progress.is_none()) {
           options.progress = [&bridge](int it, double e) { return bridge(it, e); };
@@ -182,6 +216,46 @@ void bindSolver(py::module_& m) {
       "of a source with the mesh's tets and rest example_rest (default the mesh's own), make it "
       "deformation learning (Eq. 9), the rest pose an example too when include_rest. Returns a "
       "dict with positions, the blend weights (learning) and the solver's figures.");
+
+  py::class_<Session>(m, "Session",
+                      "A solve kept alive across target changes (live editing): see solver.h.")
+      .def(py::init([](const TetMesh& mesh, const Constraints& constraints, const Points& start,
+                       const std::string& metric, SolverOptions options, double volume_stiffness,
+                       const py::object& tet_scale, const std::vector<Points>& examples,
+                       const py::object& example_rest, bool include_rest) {
+             options.progress = nullptr;  // runs are short: no callbacks, no cancel token
+             options.cancel = nullptr;
+             const Objective objective = deformationObjective(
+                 mesh, metric, volume_stiffness, tet_scale, examples, example_rest, include_rest);
+             py::gil_scoped_release release;
+             return std::make_unique<Session>(objective, constraints, start, options);
+           }),
+           py::arg("mesh"), py::arg("constraints"), py::arg("start"), py::arg("metric") = "lsd",
+           py::arg("options") = SolverOptions(), py::arg("volume_stiffness") = 0.0,
+           py::arg("tet_scale") = py::none(), py::arg("examples") = std::vector<Points>(),
+           py::arg("example_rest") = py::none(), py::arg("include_rest") = true,
+           "Binds the problem solve() takes (same arguments); raises ValueError on bad input.")
+      .def("set_constraints", &Session::setConstraints, py::arg("constraints"),
+           "New targets for the same groups and points; the continuation restarts from the "
+           "current positions.")
+      .def(
+          "run",
+          [](Session& s, double seconds) {
+            SolveResult r;
+            {
+              py::gil_scoped_release release;
+              r = s.run(seconds);
+            }
+            return resultDict(std::move(r));
+          },
+          py::arg("seconds") = 0.0,
+          "Iterates for about `seconds` (at least one iteration) or until done; returns the "
+          "run's figures with the current flip-free positions, as solve() does.")
+      .def_property_readonly(
+          "positions", [](const Session& s) { return Points(s.positions()); },
+          "(#V, 3) current iterate")
+      .def_property_readonly("done", &Session::done,
+                             "True when run() has nothing left to do at these targets.");
 }
 
 }  // namespace tetdeform::python
