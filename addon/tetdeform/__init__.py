@@ -26,9 +26,9 @@ from .api import __all__  # noqa: E402
 
 # The add-on half needs bpy: import it only inside Blender, so plain python3 gets just the API.
 if importlib.util.find_spec("bpy") is not None:
-    from . import bake, deformation_transfer, learning, morph, operators, properties, ui
+    from . import bake, deformation_transfer, learning, live, morph, operators, properties, ui
 
-    _modules = (properties, operators, ui, learning, bake, morph, deformation_transfer)
+    _modules = (properties, operators, ui, learning, live, bake, morph, deformation_transfer)
 
     def register():
         for module in _modules:

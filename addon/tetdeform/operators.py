@@ -261,7 +261,7 @@ def _control(handle):
     return control
 
 
-def _object_handles(obj, frame, rest, reads):
+def object_handles(obj, frame, rest, reads):
     """(names, vertex arrays, 4x4 transforms in the solve frame) of the handles driven by
     control objects. A vertex of weight w follows the fraction w of its control's motion
     (helpers.partial_transform); each weight level is one constraint group."""
@@ -364,7 +364,7 @@ def gather(obj, start=None, reads=None):
     if settings.anchor_group:
         members, weights = reads.group(obj, settings.anchor_group, "anchor")
         anchors = members[weights >= ANCHOR_WEIGHT]
-    names, groups, targets = _object_handles(obj, frame, rest, reads)
+    names, groups, targets = object_handles(obj, frame, rest, reads)
     if settings.handle_shape_key:
         vertices, positions = _shape_key_handles(obj, rest)
         names.append(f"the shape key '{settings.handle_shape_key}'")

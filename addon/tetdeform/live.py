@@ -1,0 +1,270 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Live editing: while Live runs, the result shape key follows the handles' controls as they
+move (G/R/S, the gizmo, the N-panel fields, playback of keyed Empties). Each update warm-starts
+the bound solver (api.Session) and works within a time budget, the embedding apply and the key
+write included; when the hand rests it iterates on in idle time until the shape settles on what
+Solve gives, and then writes the figures and the distortion colours. LiveSession is that update
+path, shared by the modal operator and the benchmark (scripts/bench_live.py). Settings:
+Object.tetdeform_live."""
+import time
+
+import bpy
+import numpy as np
+from bpy.props import FloatProperty, IntProperty, StringProperty
+from bpy.types import Operator, Panel, PropertyGroup
+
+from . import animation_io, api, helpers, operators, ui
+
+# Live operators running, by object name: the button and the shortcut toggle them.
+_RUNNING = {}
+# How often the modal operator looks at the controls (seconds): above 30 Hz.
+_TICK = 1.0 / 60.0
+
+
+class TetDeformLiveSettings(PropertyGroup):
+    budget: FloatProperty(
+        name="Budget", default=25.0, min=1.0, soft_max=200.0, precision=0, subtype='NONE',
+        description="Milliseconds an update may take (solve, embedding and key write); the "
+                    "solver returns its best flip-free shape within it and goes on when the hand "
+                    "rests")
+    stat_updates: IntProperty(name="Updates")
+    stat_median_ms: FloatProperty(name="Median Update", precision=1)
+    stat_state: StringProperty(name="State")
+
+
+class LiveSession:
+    """The bound problem of a mesh object kept across updates: update(budget) reads the
+    controls, gives the solver their new transforms when they moved, iterates within the budget
+    and writes the result key. Raises operators.UserError (like Solve) on a problem."""
+
+    def __init__(self, obj):
+        self.name = obj.name
+        self._reads = operators.CachedReads()
+        with_key = obj.tetdeform.handle_shape_key != ""
+        self.problem = operators.gather(obj, reads=self._reads)
+        self.session = api.Session(self.problem)
+        self._targets = list(self.problem.transforms)
+        self._key_group = with_key  # the shape-key handle group comes last and never moves
+        count = len(obj.data.vertices)
+        points = (self.problem.embedding.num_points if self.problem.embedding is not None
+                  else self.problem.mesh.num_vertices)
+        self._points = np.empty((points, 3))
+        self._object = np.empty((count, 3), dtype=np.float32)
+        # Solve frame to object space, for row vectors.
+        self._to_object = np.linalg.inv(self.problem.solve_frame.linear).T
+        self._write_seconds = 0.0
+        self.settled = False  # the figures of the settled shape are written
+        self.message = ""     # why the settled shape is not the deformation asked for
+        self.times = []       # seconds of each update that solved, for the panel and the bench
+
+    def object(self):
+        obj = bpy.data.objects.get(self.name)
+        if obj is None or not helpers.is_bound(obj):
+            raise operators.UserError(f"'{self.name}' was deleted or unbound during Live")
+        return obj
+
+    def _current_targets(self, obj):
+        _names, _groups, transforms = operators.object_handles(
+            obj, self.problem.solve_frame, self._reads.bind(obj)[2], self._reads)
+        if self._key_group:
+            transforms.append(None)
+        if len(transforms) != len(self._targets):
+            raise operators.UserError("The handles changed during Live: leave Live and start "
+                                      "it again")
+        return transforms
+
+    def update(self, budget):
+        """One update within budget seconds. Returns a dict: moved (the controls moved since the
+        last update), iterations, seconds (the whole update), reached (the shape has reached
+        the current targets), done (settled: nothing left to do)."""
+        start = time.perf_counter()
+        obj = self.object()
+        targets = self._current_targets(obj)
+        moved = [t is not None and not np.array_equal(t, old)
+                 for t, old in zip(targets, self._targets)]
+        if any(moved):
+            self.session.set_targets([t if m else None for t, m in zip(targets, moved)])
+            self._targets = targets
+            self.settled = False
+        if self.session.done and not any(moved):
+            if not self.settled:
+                self._write_settled(obj)
+            return {"moved": False, "iterations": 0, "seconds": time.perf_counter() - start,
+                    "reached": True, "done": True}
+        left = budget - (time.perf_counter() - start) - self._write_seconds
+        stats = self.session.step(max(left, 1e-6))
+        written = time.perf_counter()
+        self._write(obj)
+        self._write_seconds = time.perf_counter() - written
+        seconds = time.perf_counter() - start
+        self.times.append(seconds)
+        return {"moved": any(moved), "iterations": stats["iterations"], "seconds": seconds,
+                "reached": stats["reached"], "done": stats["done"]}
+
+    def _write(self, obj):
+        points = self.session.points(out=self._points)
+        np.matmul(points[:len(self._object)], self._to_object, out=self._object,
+                  casting='same_kind')
+        helpers.write_shape_key(obj, obj.tetdeform.result_shape_key, self._object)
+
+    def _write_settled(self, obj):
+        """The settled shape as Solve writes it: the key, the heat map and the figures."""
+        self.settled = True
+        try:
+            operators.apply_result(obj, self.problem, self.session.result())
+            self.message = ""
+        except operators.UserError as error:  # e.g. unreachable: the flip-free shape stays
+            self.message = str(error)
+
+    def finish(self):
+        """Settles at the current targets (the Time Limit and Max Iterations of Solve apply)
+        and writes the figures; returns the message of a result that is not the deformation
+        asked for ('' when it is)."""
+        obj = self.object()
+        if not self.session.done:
+            self.session.step(0.0)
+            self._write(obj)
+        if not self.settled:
+            self._write_settled(obj)
+        return self.message
+
+    def median_ms(self):
+        return 1e3 * float(np.median(self.times)) if self.times else 0.0
+
+
+class OBJECT_OT_tetdeform_live(operators._MeshOperator, Operator):
+    """Live editing: the result key follows the handles' controls while you move them (G, R, S,
+    the gizmo, playback). Esc, or Live again, leaves it; the result stays as one undo step"""
+    bl_idname = "object.tetdeform_live"
+    bl_label = "Live"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def execute(self, context):
+        self.report({'ERROR'}, "Live needs a window (scripts drive tetdeform.live.LiveSession)")
+        return {'CANCELLED'}
+
+    def invoke(self, context, _event):
+        if context.window is None:
+            return self.execute(context)
+        obj = operators._mesh_object(context)
+        running = _RUNNING.get(obj.name)
+        if running is not None:  # the toggle: the running operator leaves at its next tick
+            running.stop_requested = True
+            return {'CANCELLED'}
+        try:
+            with operators.object_mode(context):
+                context.view_layer.update()
+                self._live = LiveSession(obj)
+        except (operators.UserError, ValueError, RuntimeError) as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        self.stop_requested = False
+        _RUNNING[obj.name] = self
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(_TICK, window=context.window)
+        wm.modal_handler_add(self)
+        self._status(context, "starting")
+        return {'RUNNING_MODAL'}
+
+    def _status(self, context, state):
+        live = self._live
+        context.workspace.status_text_set(
+            f"TetDeform Live: {state}, {live.median_ms():.0f} ms per update "
+            f"({len(live.times)} updates). Esc to leave")
+
+    def _end(self, context):
+        _RUNNING.pop(self._live.name, None)
+        context.window_manager.event_timer_remove(self._timer)
+        context.workspace.status_text_set(None)
+
+    def _store(self, state):
+        obj = bpy.data.objects.get(self._live.name)
+        if obj is not None:
+            settings = obj.tetdeform_live
+            settings.stat_updates = len(self._live.times)
+            settings.stat_median_ms = self._live.median_ms()
+            settings.stat_state = state
+
+    def modal(self, context, event):
+        errors = (operators.UserError, ValueError, RuntimeError)
+        if self.stop_requested or (event.type == 'ESC' and event.value == 'PRESS'):
+            self._end(context)
+            try:
+                message = self._live.finish()
+            except errors as error:
+                self.report({'ERROR'}, str(error))
+                return {'CANCELLED'}
+            self._store("left")
+            if message:
+                self.report({'WARNING'}, message)
+            return {'FINISHED'}
+        if event.type == 'TIMER':
+            obj = bpy.data.objects.get(self._live.name)
+            if obj is not None and obj.mode != 'OBJECT':
+                return {'PASS_THROUGH'}  # Edit Mode owns the mesh meanwhile
+            try:
+                stats = self._live.update(obj.tetdeform_live.budget / 1e3 if obj else 0.025)
+            except errors as error:
+                self._end(context)
+                self.report({'ERROR'}, str(error))
+                return {'CANCELLED'}
+            if stats["iterations"] or stats["moved"]:
+                state = "settled" if stats["done"] else (
+                    "following" if not stats["reached"] else "settling")
+                self._status(context, state)
+                self._store(state)
+            elif self._live.settled and not getattr(self, "_shown_settled", False):
+                self._status(context, "settled")
+                self._store("settled")
+            self._shown_settled = self._live.settled
+        return {'PASS_THROUGH'}
+
+
+def is_running(obj):
+    return obj is not None and obj.name in _RUNNING
+
+
+class VIEW3D_PT_tetdeform_live(ui._Sidebar, Panel):
+    bl_label = "Live"
+    bl_parent_id = "VIEW3D_PT_tetdeform_solve"
+
+    def draw(self, context):
+        obj = context.active_object
+        settings = obj.tetdeform_live
+        layout = self.layout
+        running = is_running(obj)
+        layout.operator(OBJECT_OT_tetdeform_live.bl_idname,
+                        text="Leave Live" if running else "Live",
+                        icon='PAUSE' if running else 'REC', depress=running)
+        layout.prop(settings, "budget", text="Budget (ms)")
+        if settings.stat_updates:
+            column = layout.column(align=True)
+            for label, value in (("State", settings.stat_state),
+                                 ("Updates", str(settings.stat_updates)),
+                                 ("Median", f"{settings.stat_median_ms:.1f} ms")):
+                split = column.split(factor=0.5)
+                split.label(text=label)
+                split.label(text=value)
+
+
+_classes = (TetDeformLiveSettings, OBJECT_OT_tetdeform_live, VIEW3D_PT_tetdeform_live)
+_register, _unregister = animation_io.registration(_classes, "tetdeform_live",
+                                                   TetDeformLiveSettings)
+_keymaps = []
+
+
+def register():
+    _register()
+    keyconfig = bpy.context.window_manager.keyconfigs.addon
+    if keyconfig is not None:  # None in background mode
+        keymap = keyconfig.keymaps.new(name="Object Mode", space_type='EMPTY')
+        item = keymap.keymap_items.new(OBJECT_OT_tetdeform_live.bl_idname, 'L', 'PRESS',
+                                       ctrl=True, alt=True)
+        _keymaps.append((keymap, item))
+
+
+def unregister():
+    for keymap, item in _keymaps:
+        keymap.keymap_items.remove(item)
+    _keymaps.clear()
+    _unregister()
