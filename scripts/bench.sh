@@ -6,6 +6,7 @@
 #   scripts/bench.sh quick      10k tets only
 #   scripts/bench.sh sphere     only the dense UV sphere edits (issue 11, item 15)
 #   scripts/bench.sh cage       only the voxel-cage edits with many handle points (item 16)
+#   scripts/bench.sh live       only the live-editing sweeps in Blender (issue 10)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -23,8 +24,24 @@ sphere_cases() {
 cage_cases() {
   for points in 20 100 500 6657; do "$core" cage "$points" 5 "$out"; done
 }
+# A script of the add-on in `blender -b`, the repository's add-on linked as a user add-on.
+blender_bench() {
+  local scripts
+  scripts="$(mktemp -d)"
+  mkdir -p "$scripts/addons"
+  ln -s "$PWD/addon/tetdeform" "$scripts/addons/tetdeform"
+  OMP_WAIT_POLICY="${OMP_WAIT_POLICY:-PASSIVE}" BLENDER_USER_SCRIPTS="$scripts" \
+    blender -b --factory-startup --python-exit-code 1 --python "$1" -- "${@:2}"
+  rm -rf "$scripts"
+}
+# Live editing: a 90 degree sweep in 60 updates, a ~5k-tet cage of ~100k vertices (Auto, Cholesky,
+# CG) and a ~20k-tet mesh bind, against solving each step from scratch.
+live_cases() {
+  blender_bench scripts/bench_live.py --out bench/results/live.jsonl --repeats 3
+}
 case "${1:-}" in
   sphere) sphere_cases; exit 0 ;;
+  live) live_cases; exit 0 ;;
   cage) cage_cases; exit 0 ;;
 esac
 
@@ -68,11 +85,6 @@ fi
 
 # The add-on in Blender: Bake Handles of 100 frames, ~5k-tet cage, ~100k-vertex mesh.
 if command -v blender >/dev/null; then
-  SCRIPTS="$(mktemp -d)"
-  mkdir -p "$SCRIPTS/addons"
-  ln -s "$PWD/addon/tetdeform" "$SCRIPTS/addons/tetdeform"
-  OMP_WAIT_POLICY="${OMP_WAIT_POLICY:-PASSIVE}" BLENDER_USER_SCRIPTS="$SCRIPTS" \
-    blender -b --factory-startup --python-exit-code 1 --python scripts/bench_blender.py -- \
-    --out bench/results/apps.jsonl --repeats 3
-  rm -rf "$SCRIPTS"
+  blender_bench scripts/bench_blender.py --out bench/results/apps.jsonl --repeats 3
+  live_cases
 fi

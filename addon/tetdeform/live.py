@@ -37,12 +37,17 @@ class LiveSession:
     controls, gives the solver their new transforms when they moved, iterates within the budget
     and writes the result key. Raises operators.UserError (like Solve) on a problem."""
 
-    def __init__(self, obj):
+    def __init__(self, obj, linear=None):
         self.name = obj.name
         self._reads = operators.CachedReads()
         with_key = obj.tetdeform.handle_shape_key != ""
         self.problem = operators.gather(obj, reads=self._reads)
+        if linear is not None:  # "auto", "cholesky" or "cg": the benchmark compares them
+            self.problem.options.linear = linear
         self.session = api.Session(self.problem)
+        # The first run builds what the updates then reuse (the Hessian's pattern and reduced
+        # product, the coarse grid's factorization): at Live's start, not in the first drag.
+        self.session.step(0.0)
         self._targets = list(self.problem.transforms)
         self._key_group = with_key  # the shape-key handle group comes last and never moves
         count = len(obj.data.vertices)
@@ -75,7 +80,8 @@ class LiveSession:
 
     def update(self, budget):
         """One update within budget seconds. Returns a dict: moved (the controls moved since the
-        last update), iterations, seconds (the whole update), reached (the shape has reached
+        last update), iterations, seconds (the whole update; solve_seconds of it the solver's,
+        write_seconds the embedding apply and the key write), reached (the shape has reached
         the current targets), done (settled: nothing left to do)."""
         start = time.perf_counter()
         obj = self.object()
@@ -90,15 +96,17 @@ class LiveSession:
             if not self.settled:
                 self._write_settled(obj)
             return {"moved": False, "iterations": 0, "seconds": time.perf_counter() - start,
-                    "reached": True, "done": True}
-        left = budget - (time.perf_counter() - start) - self._write_seconds
+                    "solve_seconds": 0.0, "write_seconds": 0.0, "reached": True, "done": True}
+        solving = time.perf_counter()
+        left = budget - (solving - start) - self._write_seconds
         stats = self.session.step(max(left, 1e-6))
         written = time.perf_counter()
         self._write(obj)
-        self._write_seconds = time.perf_counter() - written
-        seconds = time.perf_counter() - start
-        self.times.append(seconds)
-        return {"moved": any(moved), "iterations": stats["iterations"], "seconds": seconds,
+        end = time.perf_counter()
+        self._write_seconds = end - written
+        self.times.append(end - start)
+        return {"moved": any(moved), "iterations": stats["iterations"], "seconds": end - start,
+                "solve_seconds": written - solving, "write_seconds": end - written,
                 "reached": stats["reached"], "done": stats["done"]}
 
     def _write(self, obj):
