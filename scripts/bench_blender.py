@@ -67,14 +67,13 @@ def bake_once(sphere, output, folder):
 
 
 def main():
-    args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
     parser = argparse.ArgumentParser(prog="bench_blender.py")
     parser.add_argument("--out", default="bench/results/apps.jsonl")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--segments", type=int, default=400)
     parser.add_argument("--rings", type=int, default=250)
     parser.add_argument("--resolution", type=int, default=8)
-    options = parser.parse_args(args)
+    options = parser.parse_args(scene.script_args())
     helpers = scene.enable_addon().helpers
     folder = tempfile.mkdtemp(prefix="tetdeform_bench_")
     sphere = sphere_scene(options.segments, options.rings, options.resolution)
@@ -94,10 +93,7 @@ def main():
                "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
         rows.append(row)
         print(json.dumps(row))
-    os.makedirs(os.path.dirname(os.path.abspath(options.out)), exist_ok=True)
-    with open(options.out, "a") as f:
-        for row in rows:
-            f.write(json.dumps(row) + "\n")
+    scene.append_rows(options.out, rows)
 
 
 if __name__ == "__main__":

@@ -155,7 +155,6 @@ def run_case(name, bar, empty, linear, repeats, addon):
 
 
 def main():
-    args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
     parser = argparse.ArgumentParser(prog="bench_live.py")
     parser.add_argument("--out", default="bench/results/live.jsonl")
     parser.add_argument("--repeats", type=int, default=3)
@@ -163,7 +162,7 @@ def main():
     parser.add_argument("--resolution", type=int, default=24)
     parser.add_argument("--max-volume", type=float, default=0.00005)
     parser.add_argument("--cases", default="cage,mesh")
-    options = parser.parse_args(args)
+    options = parser.parse_args(scene.script_args())
     addon = scene.enable_addon()
     rows = []
     cases = options.cases.split(",")
@@ -174,10 +173,7 @@ def main():
     if "mesh" in cases:
         bar, empty = mesh_bar_scene(options.max_volume)
         rows.append(run_case("mesh_auto", bar, empty, "auto", options.repeats, addon))
-    os.makedirs(os.path.dirname(os.path.abspath(options.out)), exist_ok=True)
-    with open(options.out, "a") as f:
-        for row in rows:
-            f.write(json.dumps(row) + "\n")
+    scene.append_rows(options.out, rows)
 
 
 if __name__ == "__main__":

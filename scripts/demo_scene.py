@@ -33,6 +33,14 @@ def script_args():
     return sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
 
 
+def append_rows(path, rows):
+    """Appends rows (dicts) to the JSON-lines file at path, making its folder if needed."""
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    with open(path, "a") as f:
+        for row in rows:
+            f.write(json.dumps(row) + "\n")
+
+
 def enable_addon():
     """Enables the add-on found on BLENDER_USER_SCRIPTS (the repository's addon/tetdeform)."""
     def fail(error):
