@@ -20,6 +20,8 @@ if compgen -G "tests/blender/test_*.py" >/dev/null; then
   echo "== Blender tests (blender -b) =="
   bash scripts/blender-suites.sh
 fi
+echo "== GUI tests (Blender's window under Xvfb, simulated input) =="
+bash tests/gui/run.sh
 echo "== zip install on a machine without TetGen and SuiteSparse (mount namespace) =="
 bash tests/install/zip_install.sh
 echo "== native and Python suites under ASan + UBSan =="

@@ -58,6 +58,8 @@ class LiveSession:
         # Solve frame to object space, for row vectors.
         self._to_object = np.linalg.inv(self.problem.solve_frame.linear).T
         self._write_seconds = 0.0
+        # The work since the controls last moved: the settled shape's Iterations in Last Solve.
+        self._since_move = {"iterations": 0, "seconds": 0.0}
         self.settled = False  # the figures of the settled shape are written
         self.message = ""     # why the settled shape is not the deformation asked for
         self.times = []       # seconds of each update that solved, for the panel and the bench
@@ -92,6 +94,7 @@ class LiveSession:
             self.session.set_targets([t if m else None for t, m in zip(targets, moved)])
             self._targets = targets
             self.settled = False
+            self._since_move = {"iterations": 0, "seconds": 0.0}
         if self.session.done and not any(moved):
             if not self.settled:
                 self._write_settled(obj)
@@ -105,6 +108,8 @@ class LiveSession:
         end = time.perf_counter()
         self._write_seconds = end - written
         self.times.append(end - start)
+        self._since_move["iterations"] += stats["iterations"]
+        self._since_move["seconds"] += end - start
         return {"moved": any(moved), "iterations": stats["iterations"], "seconds": end - start,
                 "solve_seconds": written - solving, "write_seconds": end - written,
                 "reached": stats["reached"], "done": stats["done"]}
@@ -118,8 +123,10 @@ class LiveSession:
     def _write_settled(self, obj):
         """The settled shape as Solve writes it: the key, the heat map and the figures."""
         self.settled = True
+        result = self.session.result()
+        result.stats.update(self._since_move)
         try:
-            operators.apply_result(obj, self.problem, self.session.result())
+            operators.apply_result(obj, self.problem, result)
             self.message = ""
         except operators.UserError as error:  # e.g. unreachable: the flip-free shape stays
             self.message = str(error)
@@ -138,6 +145,13 @@ class LiveSession:
 
     def median_ms(self):
         return 1e3 * float(np.median(self.times)) if self.times else 0.0
+
+
+def _redraw(context):
+    """Redraws the 3D views: the sidebar's Live button and figures change without an event."""
+    for area in context.screen.areas:
+        if area.type == 'VIEW_3D':
+            area.tag_redraw()
 
 
 class OBJECT_OT_tetdeform_live(operators._MeshOperator, Operator):
@@ -184,14 +198,16 @@ class OBJECT_OT_tetdeform_live(operators._MeshOperator, Operator):
         _RUNNING.pop(self._live.name, None)
         context.window_manager.event_timer_remove(self._timer)
         context.workspace.status_text_set(None)
+        _redraw(context)
 
-    def _store(self, state):
+    def _store(self, context, state):
         obj = bpy.data.objects.get(self._live.name)
         if obj is not None:
             settings = obj.tetdeform_live
             settings.stat_updates = len(self._live.times)
             settings.stat_median_ms = self._live.median_ms()
             settings.stat_state = state
+        _redraw(context)
 
     def modal(self, context, event):
         errors = (operators.UserError, ValueError, RuntimeError)
@@ -202,7 +218,7 @@ class OBJECT_OT_tetdeform_live(operators._MeshOperator, Operator):
             except errors as error:
                 self.report({'ERROR'}, str(error))
                 return {'CANCELLED'}
-            self._store("left")
+            self._store(context, "left")
             if message:
                 self.report({'WARNING'}, message)
             return {'FINISHED'}
@@ -220,10 +236,10 @@ class OBJECT_OT_tetdeform_live(operators._MeshOperator, Operator):
                 state = "settled" if stats["done"] else (
                     "following" if not stats["reached"] else "settling")
                 self._status(context, state)
-                self._store(state)
+                self._store(context, state)
             elif self._live.settled and not getattr(self, "_shown_settled", False):
                 self._status(context, "settled")
-                self._store("settled")
+                self._store(context, "settled")
             self._shown_settled = self._live.settled
         return {'PASS_THROUGH'}
 

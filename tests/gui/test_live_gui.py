@@ -1,0 +1,252 @@
+"""Live editing and Solve in a real Blender window (Xvfb), driven by simulated input as a user
+would: Ctrl+Alt+L starts Live, G and mouse moves drag the handle Empty (the key must follow
+during the drag), R turns it, Esc leaves Live (one finished operator, the settled shape equal to
+a fresh solve); the Solve operator runs modally and Esc cancels it with the mesh unchanged.
+Writes the README screenshots into the folder given by --shots.
+
+Run by tests/gui/run.sh:  xvfb-run ... blender --factory-startup --enable-event-simulate
+    --python tests/gui/test_live_gui.py -- --repo R [--shots DIR]
+"""
+import argparse
+import os
+import sys
+import time
+import traceback
+
+import bpy
+import numpy as np
+
+_ARGS = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+_parser = argparse.ArgumentParser()
+_parser.add_argument("--repo", required=True)
+_parser.add_argument("--shots", default="")
+OPTIONS = _parser.parse_known_args(_ARGS)[0]
+sys.path.insert(0, os.path.join(OPTIONS.repo, "tests", "blender"))
+import support  # noqa: E402  (enables the add-on)
+from support import check, positions, scene  # noqa: E402
+
+addon = support.addon
+live = addon.live
+
+
+def window():
+    return bpy.context.window_manager.windows[0]
+
+
+def view3d():
+    """(area, window region) of the largest 3D viewport."""
+    areas = [a for a in window().screen.areas if a.type == 'VIEW_3D']
+    area = max(areas, key=lambda a: a.width * a.height)
+    return area, next(r for r in area.regions if r.type == 'WINDOW')
+
+
+def centre(region, dx=0, dy=0):
+    return region.x + region.width // 2 + dx, region.y + region.height // 2 + dy
+
+
+def press(key, x, y, **modifiers):
+    for value in ('PRESS', 'RELEASE'):
+        window().event_simulate(type=key, value=value, x=x, y=y, **modifiers)
+
+
+def move(x, y):
+    window().event_simulate(type='MOUSEMOVE', value='NOTHING', x=x, y=y)
+
+
+def override():
+    area, region = view3d()
+    return bpy.context.temp_override(window=window(), area=area, region=region)
+
+
+def screenshot(name):
+    if not OPTIONS.shots:
+        return
+    os.makedirs(OPTIONS.shots, exist_ok=True)
+    path = os.path.join(OPTIONS.shots, name)
+    with bpy.context.temp_override(window=window()):
+        bpy.ops.screen.screenshot(filepath=path)
+    print(f"  screenshot {path}")
+
+
+# The sidebar draws one tab at a time: the TetDeform panel's draw() says when it is shown.
+_drawn = {"at": 0.0}
+_panel_draw = addon.ui.VIEW3D_PT_tetdeform.draw
+
+
+def _recording_draw(self, context):
+    _drawn["at"] = time.monotonic()
+    _panel_draw(self, context)
+
+
+addon.ui.VIEW3D_PT_tetdeform.draw = _recording_draw
+
+
+def show_tetdeform_tab():
+    """Opens the sidebar and cycles its tabs (Ctrl+wheel over the tabs) to TetDeform."""
+    area, _region = view3d()
+    area.spaces.active.show_region_ui = True
+    yield 0.3
+    sidebar = next(r for r in area.regions if r.type == 'UI')
+    # Over the tab strip at the region's edge: Ctrl+wheel over a field would change its value.
+    x, y = sidebar.x + sidebar.width - 8, sidebar.y + sidebar.height - 120
+    for _ in range(8):
+        asked = time.monotonic()
+        area.tag_redraw()
+        yield 0.3
+        if _drawn["at"] > asked:
+            return
+        move(x, y)
+        window().event_simulate(type='WHEELDOWNMOUSE', value='PRESS', x=x, y=y, ctrl=True)
+    raise AssertionError("the TetDeform tab did not show in the sidebar")
+
+
+def wait_until(condition, what, timeout=20.0):
+    start = time.monotonic()
+    while not condition():
+        if time.monotonic() - start > timeout:
+            raise AssertionError(f"timed out waiting for {what}")
+        yield 0.05
+
+
+def live_session():
+    return live._RUNNING.get("Bar")._live if "Bar" in live._RUNNING else None
+
+
+def steps():
+    print("gui: a bar with a handle Empty, in a real window")
+    _area, region = view3d()
+    press('ESC', *centre(region))  # closes the splash screen, which takes every event
+    yield 0.3
+    scene.clear_scene()
+    bar, empty = scene.bar_scene(degrees=0.0)
+    bar.tetdeform.use_heat_map = True
+    rest = positions(bar)
+    area, region = view3d()
+    space = area.spaces.active
+    space.shading.type = 'SOLID'
+    space.shading.color_type = 'VERTEX'
+    space.overlay.show_extras = True
+    scene.activate(bar)
+    with override():
+        bpy.ops.view3d.view_all(center=False)
+    yield 0.5
+    yield from show_tetdeform_tab()
+
+    print("gui: Ctrl+Alt+L starts Live")
+    x, y = centre(region)
+    move(x, y)
+    press('L', x, y, ctrl=True, alt=True)
+    yield from wait_until(lambda: live_session() is not None, "Live to start")
+    check(True, "Live is running")
+
+    print("gui: select the Empty, G and mouse moves drag it; the key follows during the drag")
+    scene.activate(empty)
+    start_location = empty.matrix_world.translation.copy()
+    yield 0.2
+    move(x, y)
+    yield 0.1
+    press('G', x, y)
+    yield 0.2
+    for i in range(1, 21):
+        move(x + 12 * i, y + 4 * i)
+        yield 0.05
+    yield 0.5
+    moved = (empty.matrix_world.translation - start_location).length
+    check(moved > 0.1, f"the Empty moved {moved:.3f} during the drag")
+    key = positions(bar, "TetDeform")
+    top = support.helpers.vertex_group_members(bar, "Top")
+    check(np.abs(key[top] - rest[top]).max() > 0.1,
+          "the key's top followed before the drag was confirmed")
+    press('LEFTMOUSE', x + 240, y + 80)
+    yield 0.3
+
+    print("gui: R turns the Empty; the shape settles on the handle")
+    press('R', x + 240, y + 80)
+    yield 0.2
+    for i in range(1, 16):
+        move(x + 240 - 6 * i, y + 80 + 10 * i)
+        yield 0.05
+    press('LEFTMOUSE', x + 150, y + 230)
+    yield from wait_until(lambda: live_session() is not None and live_session().settled,
+                          "Live to settle")
+    members, expected = support.expected_handle_positions(bar, 0, rest)
+    key = positions(bar, "TetDeform")
+    check(np.abs(key[members] - expected).max() < 1e-4, "the settled key meets the Empty")
+    check(bar.tetdeform_live.stat_state == "settled", "the panel says settled")
+    check(bar.tetdeform.stat_inverted == 0, "0 inverted tets")
+    check(addon.helpers.HEAT_MAP_ATTRIBUTE in bar.data.color_attributes,
+          "the distortion colours are written")
+    scene.activate(bar)
+    yield 0.5
+    screenshot("live.png")
+    scene.activate(empty)
+
+    print("gui: playback of the keyed Empty (Space) drives Live too")
+    scene.key_bend(bar, empty, [1, 40], degrees=60.0)
+    bpy.context.scene.frame_set(1)
+    yield from wait_until(lambda: live_session().settled, "Live to settle at frame 1")
+    at_rest = positions(bar, "TetDeform").copy()
+    press('SPACE', x, y)
+    yield from wait_until(lambda: bpy.context.scene.frame_current >= 20, "playback to frame 20")
+    during = positions(bar, "TetDeform").copy()
+    check(np.abs(during[top] - at_rest[top]).max() > 0.1,
+          f"the key moved with the playback (frame {bpy.context.scene.frame_current})")
+    press('SPACE', x, y)
+    yield from wait_until(lambda: not bpy.context.screen.is_animation_playing, "playback to stop")
+    yield from wait_until(lambda: live_session().settled, "Live to settle after playback")
+    members, expected = support.expected_handle_positions(bar, 0, rest)
+    check(np.abs(positions(bar, "TetDeform")[members] - expected).max() < 1e-4,
+          f"settled on the Empty's pose at frame {bpy.context.scene.frame_current}")
+
+    print("gui: Esc leaves Live; the result stays, one finished operator")
+    press('ESC', x, y)
+    yield from wait_until(lambda: live_session() is None, "Live to end")
+    yield 0.2
+    last = bpy.context.window_manager.operators[-1].bl_idname
+    check(last == "OBJECT_OT_tetdeform_live", f"the last registered operator is {last}")
+    fresh = addon.operators.gather(bar).solve()
+    solved = addon.operators.result_object_points(bar, fresh)
+    diagonal = np.linalg.norm(np.ptp(rest, axis=0))
+    difference = np.abs(positions(bar, "TetDeform") - solved).max() / diagonal
+    check(difference <= 1e-6, f"the key equals a fresh solve ({difference:.2e} of the diagonal)")
+    check(np.array_equal(positions(bar, "Basis"), rest), "Basis untouched")
+    scene.activate(bar)  # the sidebar went to another tab while the Empty was active
+    yield from show_tetdeform_tab()
+    screenshot("panel.png")
+
+    print("gui: the Solve operator runs modally with a progress bar, Esc cancels it")
+    scene.bind(bar, 'TETRAHEDRALIZE', quality=2.0, max_volume=0.00002)
+    empty.matrix_world = scene.bar_bend_matrix(bar, 150.0)
+    bpy.context.view_layer.update()
+    before = positions(bar, "TetDeform").copy()
+    with override():
+        result = bpy.ops.object.tetdeform_solve('INVOKE_DEFAULT')
+    check(result == {'RUNNING_MODAL'}, "Solve runs modally")
+    yield 0.3
+    screenshot("solve_progress.png")
+    press('ESC', x, y)
+    yield 0.5
+    check(np.array_equal(positions(bar, "TetDeform"), before), "the cancelled solve changed "
+                                                                "nothing")
+    last = bpy.context.window_manager.operators[-1].bl_idname
+    check(last != "OBJECT_OT_tetdeform_solve", f"Solve did not finish (last operator {last})")
+    print("test_live_gui: all passed")
+
+
+def _runner():
+    generator = steps()
+
+    def tick():
+        try:
+            return next(generator)
+        except StopIteration:
+            sys.stdout.flush()
+            os._exit(0)
+        except BaseException:
+            traceback.print_exc()
+            sys.stdout.flush()
+            os._exit(1)
+    return tick
+
+
+bpy.app.timers.register(_runner(), first_interval=1.0)
