@@ -181,6 +181,7 @@ class OBJECT_OT_tetdeform_live(operators._MeshOperator, Operator):
             self.report({'ERROR'}, str(error))
             return {'CANCELLED'}
         self.stop_requested = False
+        self._shown = None  # (state, updates) last shown
         _RUNNING[obj.name] = self
         wm = context.window_manager
         self._timer = wm.event_timer_add(_TICK, window=context.window)
@@ -232,15 +233,15 @@ class OBJECT_OT_tetdeform_live(operators._MeshOperator, Operator):
                 self._end(context)
                 self.report({'ERROR'}, str(error))
                 return {'CANCELLED'}
-            if stats["iterations"] or stats["moved"]:
-                state = "settled" if stats["done"] else (
-                    "following" if not stats["reached"] else "settling")
+            if self._live.settled:
+                state = "stopped short" if self._live.message else "settled"
+            else:
+                state = "following" if not stats["reached"] else "settling"
+            shown = (state, len(self._live.times))
+            if shown != self._shown:  # idle ticks leave the status bar and the panel alone
+                self._shown = shown
                 self._status(context, state)
                 self._store(context, state)
-            elif self._live.settled and not getattr(self, "_shown_settled", False):
-                self._status(context, "settled")
-                self._store(context, "settled")
-            self._shown_settled = self._live.settled
         return {'PASS_THROUGH'}
 
 

@@ -214,6 +214,13 @@ def steps():
     yield from show_tetdeform_tab()
     screenshot("panel.png")
 
+    print("gui: the shortcut toggles Live: on, then off again")
+    press('L', x, y, ctrl=True, alt=True)
+    yield from wait_until(lambda: live_session() is not None, "Live to start again")
+    press('L', x, y, ctrl=True, alt=True)
+    yield from wait_until(lambda: live_session() is None, "Live to stop on the second press")
+    check(bar.tetdeform_live.stat_state == "left", "the second press left Live")
+
     print("gui: the Solve operator runs modally with a progress bar, Esc cancels it")
     scene.bind(bar, 'TETRAHEDRALIZE', quality=2.0, max_volume=0.00002)
     empty.matrix_world = scene.bar_bend_matrix(bar, 150.0)
