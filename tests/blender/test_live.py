@@ -114,6 +114,29 @@ def cage_bind_follows():
     check(difference <= 1e-6, f"settled cage Live equals Solve: {difference:.2e}")
 
 
+def learning_follows():
+    print("live: with Learn from Examples the weights move with the shape")
+    scene.clear_scene()
+    bar, empty = scene.bar_scene(degrees=0.0)
+    key = scene.simple_deform_key(bar, 'BEND', 60.0, axis='Y')
+    bar.tetdeform_learning.use = True
+    scene.activate(bar)
+    bpy.ops.object.tetdeform_example_toggle(key=key)
+    rest = positions(bar)
+    session = live.LiveSession(bar)
+    sweep(bar, empty, session, 10, 45.0)
+    settle(session)
+    check(session.message == "", "settled on a learned shape")
+    live_key = positions(bar, "TetDeform").copy()
+    live_weights = bar.tetdeform_learning.stat_weights
+    scene.solve(bar)
+    diagonal = np.linalg.norm(np.ptp(rest, axis=0))
+    difference = np.linalg.norm(live_key - positions(bar, "TetDeform"), axis=1).max() / diagonal
+    check(difference <= 1e-6, f"settled learning Live equals Solve: {difference:.2e}")
+    check(live_weights == bar.tetdeform_learning.stat_weights,
+          f"and so do the weights ({live_weights})")
+
+
 def refusals():
     print("live: problems are reported like Solve's, and the operator needs a window")
     scene.clear_scene()
@@ -139,5 +162,6 @@ mesh_bind_follows_and_settles_on_solve()
 idle_updates_do_nothing_once_settled()
 a_jump_is_followed_over_several_updates()
 cage_bind_follows()
+learning_follows()
 refusals()
 print("test_live: all passed")
