@@ -8,6 +8,8 @@
 # where it happened. Crashes and hangs inside TetGen (libtet) are expected: TetGen 1.5 asserts
 # and loops on some inputs, which is why the add-on runs it in a child process (docs/hardening.md);
 # they are counted and kept in build-fuzz/tetgen-findings/. Any other finding fails the run.
+# FUZZ_SEED fixes libFuzzer's seed: test.sh sets it, so that a run's inputs do not depend on the
+# clock and a new finding fails the stop that made it, not a later one by chance.
 #   bash scripts/fuzz.sh [SECONDS] [TARGET...]     targets: tetrahedralize cage solver
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -25,6 +27,8 @@ export LSAN_OPTIONS="suppressions=$PWD/tests/sanitizers/lsan.supp"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 export OMP_NUM_THREADS=1 OMP_WAIT_POLICY=PASSIVE
 hang=10  # seconds one input may take before it counts as a hang (they take milliseconds)
+seed=()
+[ -z "${FUZZ_SEED:-}" ] || seed=(-seed="$FUZZ_SEED")
 
 # The first frame of a finding's stack that is neither libFuzzer, the sanitizers nor libc. A hang
 # is replayed with a short limit, so that a slow input stops where it spends its time.
@@ -47,7 +51,7 @@ for t in "${targets[@]}"; do
     echo "fuzz: $t: an input of tests/fuzz/corpus/$t fails again (build-fuzz/replay_$t.log)" >&2
     exit 1
   fi
-  "build-fuzz/fuzz_$t" -fork=1 -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1 \
+  "build-fuzz/fuzz_$t" "${seed[@]}" -fork=1 -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1 \
     -max_total_time="$seconds" -timeout="$hang" -rss_limit_mb=2560 -max_len=4096 \
     -artifact_prefix="build-fuzz/artifacts/$t/" "build-fuzz/corpus/$t" "tests/fuzz/corpus/$t" \
     >"$log" 2>&1 || true

@@ -27,7 +27,7 @@ bash tests/install/zip_install.sh
 echo "== native and Python suites under ASan + UBSan =="
 bash scripts/test-sanitizers.sh
 echo "== libFuzzer targets, a few seconds each on their corpora (crash inputs replayed) =="
-bash scripts/fuzz.sh 5
+FUZZ_SEED=1 bash scripts/fuzz.sh 5
 echo "== Blender 4.3 (Debian 13 chroot): build, pytest, blender -b suites, extension =="
 bash scripts/test-blender4.sh
 echo "all test suites passed"

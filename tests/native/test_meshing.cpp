@@ -131,6 +131,20 @@ TEST(SurfaceCheck, OpenMeshReportsBoundaryEdges) {
   EXPECT_EQ(refusal(s), r.message());
 }
 
+// Found by tests/fuzz/fuzz_tetrahedralize (corpus file tetrahedralize/extent-overflow-1): a
+// surface spanning more than a double holds made the check's grid divide inf by inf and
+// convert the NaN to an integer (undefined; UBSan in scripts/test-sanitizers.sh sees it).
+TEST(SurfaceCheck, SurfacesSpanningBeyondTheLargestNumberAreChecked) {
+  Points V(4, 3);
+  V << -1e308, 0, 0, 1e308, 0, 0, 0, 1e308, 0, 0, 0, 1e308;
+  Triangles F(4, 3);
+  F << 0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3;
+  const SurfaceReport r = checkSurface(V, F);
+  EXPECT_TRUE(r.closedManifold()) << r.message();
+  EXPECT_EQ(r.self_intersections, 0);
+  EXPECT_EQ(r.nonfinite_vertices, 0);
+}
+
 TEST(SurfaceCheck, ThreeFacesOnAnEdgeAreNonManifold) {
   Surface s = shapes::cube();
   s.V.conservativeResize(9, 3);

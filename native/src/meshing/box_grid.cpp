@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <utility>
 
 namespace tetdeform::meshing {
@@ -29,6 +30,8 @@ double BoxGrid::fitCellSize(const Points& lo, const Points& hi) {
                       extent / std::cbrt(static_cast<double>(n)));
   if (!(h > 0)) return 1;
   for (;;) {
+    // Boxes spanning more than a double holds overlap infinitely many cells of any size.
+    if (!std::isfinite(h)) return std::numeric_limits<double>::max();
     double cells = 0;
     for (Eigen::Index b = 0; b < n; ++b) cells += cellsOverlapped(lo.row(b), hi.row(b), h);
     if (cells <= kCellsPerBox * n) return h;
@@ -44,10 +47,16 @@ BoxGrid::BoxGrid(const Points& lo, const Points& hi, double cell_size) {
     return;
   }
   origin_ = lo.colwise().minCoeff();
-  const Vec3 extent = hi.colwise().maxCoeff().transpose() - origin_;
-  h_ = std::max(cell_size, extent.maxCoeff() / kMaxCellsPerAxis);
+  // Halved: finite points may span more than a double holds (the fuzzer's +-1e308 found it),
+  // and an infinite extent made the cell counts inf / inf.
+  const Vec3 half = 0.5 * hi.colwise().maxCoeff().transpose() - 0.5 * origin_;
+  h_ = std::max(cell_size, half.maxCoeff() / (0.5 * kMaxCellsPerAxis));
+  if (!std::isfinite(h_)) h_ = std::numeric_limits<double>::max();
   if (!(h_ > 0)) h_ = 1;
-  for (int k = 0; k < 3; ++k) dims_[k] = static_cast<std::int64_t>(extent(k) / h_) + 1;
+  for (int k = 0; k < 3; ++k) {
+    const double cells = 2.0 * (half(k) / h_);  // at most kMaxCellsPerAxis
+    dims_[k] = static_cast<std::int64_t>(cells < kMaxCellsPerAxis ? cells : kMaxCellsPerAxis) + 1;
+  }
 
   std::vector<std::pair<std::int64_t, int>> entries;
   entries.reserve(n);
