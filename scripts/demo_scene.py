@@ -52,6 +52,13 @@ def enable_addon():
     return module
 
 
+def fcurves(id_data):
+    """The F-curves animating id_data whatever the Blender (slotted actions on 4.4+): the
+    add-on's own reader, so it is importable once enable_addon has run."""
+    from tetdeform import animation_io
+    return animation_io.fcurves(id_data)
+
+
 def clear_scene():
     for obj in list(bpy.data.objects):
         bpy.data.objects.remove(obj)
@@ -137,8 +144,9 @@ def simple_deform_key(obj, method, degrees, axis='Z'):
     modifier = obj.modifiers.new(method.title(), 'SIMPLE_DEFORM')
     modifier.deform_method, modifier.deform_axis = method, axis
     modifier.angle = math.radians(degrees)
-    bpy.ops.object.modifier_apply_as_shapekey(modifier=modifier.name)
-    key = obj.data.shape_keys.key_blocks[modifier.name]
+    name = modifier.name  # applying frees the modifier: its name must be read before
+    bpy.ops.object.modifier_apply_as_shapekey(modifier=name)
+    key = obj.data.shape_keys.key_blocks[name]
     key.value = 0.0
     return key.name
 
@@ -163,7 +171,7 @@ def morph_scene(location=(0.0, 0.0, 0.0), degrees=MORPH_TWIST_DEGREES, inbetween
     for frame, value in zip(frames, (0.0, 1.0)):
         bar[name] = value
         bar.keyframe_insert(f'["{name}"]', frame=frame)
-    for point in bar.animation_data.action.fcurves[0].keyframe_points:
+    for point in fcurves(bar)[0].keyframe_points:
         point.interpolation = 'LINEAR'
     return bar, twist
 

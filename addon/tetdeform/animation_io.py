@@ -43,8 +43,7 @@ def remove_keys(obj, names):
     paths = {_value_path(name) for name in names}
     animation = keys.animation_data
     if animation is not None:
-        for curves in ((animation.action.fcurves if animation.action else None),
-                       animation.drivers):
+        for curves in (fcurves(keys), animation.drivers):
             if curves is None:
                 continue
             for curve in [c for c in curves if c.data_path in paths]:
@@ -69,18 +68,65 @@ def add_keys(obj, names, positions):
     return made
 
 
-def _action(id_data):
-    animation = id_data.animation_data or id_data.animation_data_create()
-    if animation.action is None:
+# --- F-curves of an ID, whatever the Blender ------------------------------------------------
+
+# Blender 4.4 made actions slotted: an action's F-curves live in a channelbag per slot (on a
+# keyframe strip of a layer), and the ID animated by it names its slot; 5.0 removed the legacy
+# Action.fcurves, which read the first slot's. Before 4.4 the F-curves are the action's own.
+# (4.3 has the slot types already, behind an experimental flag: the version decides.)
+SLOTTED_ACTIONS = bpy.app.version >= (4, 4, 0)
+
+
+def channels(id_data, create=False):
+    """What holds the F-curves (.fcurves) and their groups (.groups) animating id_data (an
+    Object, a Key...): its action's channelbag for its slot on Blender 4.4+, the action itself
+    before. With create, what is missing (action; slot, layer, keyframe strip, channelbag) is
+    made; without, None if id_data is not animated by an action."""
+    animation = id_data.animation_data
+    if animation is None or animation.action is None:
+        if not create:
+            return None
+        animation = animation or id_data.animation_data_create()
         animation.action = bpy.data.actions.new(f"{id_data.name}Action")
-    return animation.action
+    action = animation.action
+    if not SLOTTED_ACTIONS:
+        return action
+    slot = animation.action_slot
+    if slot is None:
+        if not create:
+            return None
+        slot = action.slots.new(id_data.id_type, id_data.name)
+        animation.action_slot = slot
+    strip = next((s for layer in action.layers for s in layer.strips if s.type == 'KEYFRAME'),
+                 None)
+    if strip is None:
+        if not create:
+            return None
+        layer = action.layers[0] if len(action.layers) else action.layers.new("Layer")
+        strip = layer.strips.new(type='KEYFRAME')
+    return strip.channelbag(slot, ensure=create)
+
+
+def fcurves(id_data):
+    """The F-curves animating id_data (see channels), or None if it has no action."""
+    owner = channels(id_data)
+    return None if owner is None else owner.fcurves
+
+
+def new_fcurve(owner, data_path, group):
+    """A new F-curve at data_path in owner (from channels), in the channel group `group`."""
+    if not SLOTTED_ACTIONS:
+        return owner.fcurves.new(data_path, action_group=group)
+    curve = owner.fcurves.new(data_path)  # 4.4's new() takes no group yet
+    curve.group = owner.groups.get(group) or owner.groups.new(group)
+    return curve
 
 
 def key_frames(obj, names, frames):
     """Keys the values of shape keys names[i] so that exactly one of them is 1 at each frame:
     names[i] at frames[i] (and the first before, the last after the range), CONSTANT
     interpolation. The keyframes are inserted in bulk, three (or two) per key."""
-    action = _action(obj.data.shape_keys)
+    owner = channels(obj.data.shape_keys, create=True)
     last = len(names) - 1
     for i, (name, frame) in enumerate(zip(names, frames)):
         points = [(frame, 1.0)]
@@ -88,7 +134,7 @@ def key_frames(obj, names, frames):
             points.insert(0, (frames[i - 1], 0.0))
         if i < last:
             points.append((frames[i + 1], 0.0))
-        curve = action.fcurves.new(_value_path(name), action_group="TetDeform")
+        curve = new_fcurve(owner, _value_path(name), "TetDeform")
         curve.keyframe_points.add(len(points))
         curve.keyframe_points.foreach_set("co", np.ravel(points).astype(np.float32))
         curve.keyframe_points.foreach_set("interpolation", [_CONSTANT] * len(points))
@@ -99,19 +145,19 @@ def copy_key_animation(source, target, names):
     """Gives target's shape keys `names` the keyframes of the source's keys of the same name
     (value, handles, interpolation; in bulk), e.g. the per-frame keys of a baked sequence;
     keys whose source value is not animated stay as they are. Returns how many were copied."""
-    animation = source.data.shape_keys.animation_data
-    if animation is None or animation.action is None:
+    curves = fcurves(source.data.shape_keys)
+    if curves is None:
         return 0
     copied = 0
     for name in names:
-        curve = animation.action.fcurves.find(_value_path(name))
+        curve = curves.find(_value_path(name))
         if curve is None or not len(curve.keyframe_points):
             continue
-        action = _action(target.data.shape_keys)
-        old = action.fcurves.find(_value_path(name))
+        owner = channels(target.data.shape_keys, create=True)
+        old = owner.fcurves.find(_value_path(name))
         if old is not None:
-            action.fcurves.remove(old)
-        new = action.fcurves.new(_value_path(name), action_group="TetDeform")
+            owner.fcurves.remove(old)
+        new = new_fcurve(owner, _value_path(name), "TetDeform")
         count = len(curve.keyframe_points)
         new.keyframe_points.add(count)
         for attribute, width in (("co", 2), ("handle_left", 2), ("handle_right", 2),

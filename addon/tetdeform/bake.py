@@ -95,8 +95,10 @@ def _pause_bake(obj, prefix):
             keys.key_blocks[name].mute = True
             paused.append(("key", name))
     if keys is not None and keys.animation_data is not None and keys.animation_data.action:
-        paused.append(("action", keys.animation_data.action))
-        keys.animation_data.action = None
+        animation = keys.animation_data
+        slot = animation.action_slot if animation_io.SLOTTED_ACTIONS else None
+        paused.append(("action", (animation.action, slot)))
+        animation.action = None
     return paused
 
 
@@ -108,7 +110,10 @@ def _resume_bake(obj, paused):
         elif kind == "key" and keys is not None and what in keys.key_blocks:
             keys.key_blocks[what].mute = False
         elif kind == "action" and keys is not None and keys.animation_data is not None:
-            keys.animation_data.action = what
+            action, slot = what
+            keys.animation_data.action = action
+            if slot is not None:
+                keys.animation_data.action_slot = slot
 
 
 def _unreached(frame, result):

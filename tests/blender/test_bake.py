@@ -79,7 +79,7 @@ def bake_to_keys(bar, rest, reference):
         others = [blocks[name].value for name in names if name not in on]
         check(on == [f"TetDeform Bake {frame:04d}"] and not any(others),
               f"at frame {frame} exactly its key is on")
-    curves = bar.data.shape_keys.animation_data.action.fcurves
+    curves = scene.fcurves(bar.data.shape_keys)
     check(all(k.interpolation == 'CONSTANT' for c in curves if "TetDeform Bake" in c.data_path
               for k in c.keyframe_points), "the keys switch with CONSTANT interpolation")
     check_playback(bar, reference, "keys")
@@ -93,7 +93,7 @@ def rebake_replaces(bar, reference):
     before = len(keys.key_blocks)
     bpy.ops.object.tetdeform_bake()
     check(len(keys.key_blocks) == before, f"still {before} keys after a rebake")
-    paths = [c.data_path for c in keys.animation_data.action.fcurves]
+    paths = [c.data_path for c in scene.fcurves(keys)]
     check(len(paths) == len(set(paths)) == len(FRAMES) + 1,
           "one F-curve per frame key and the user's own")
     check("Mine" in keys.key_blocks and 'key_blocks["Mine"].value' in paths,
@@ -159,7 +159,7 @@ def unreachable_frame(bar):
     empty.keyframe_insert("scale", frame=13)
     empty.scale = (1.0, 1.0, 1.0)
     empty.keyframe_insert("scale", frame=12)
-    for curve in empty.animation_data.action.fcurves:
+    for curve in scene.fcurves(empty):
         for point in curve.keyframe_points:
             point.interpolation = 'CONSTANT'
     scene.activate(bar)
@@ -170,8 +170,8 @@ def unreachable_frame(bar):
           "frames 1..12 were baked and kept")
     check(bpy.context.scene.frame_current == 5, "the current frame is back where it was")
     print("bake: a frame the solver cannot reach within Max Iterations")
-    empty.animation_data.action.fcurves.remove(
-        empty.animation_data.action.fcurves.find("scale", index=2))
+    curves = scene.fcurves(empty)
+    curves.remove(curves.find("scale", index=2))
     empty.scale = (1.0, 1.0, 1.0)
     bpy.context.scene.frame_set(8)
     empty.location.z -= 8.0  # a jump through the anchored bottom at frame 8

@@ -104,7 +104,7 @@ def keyed_slider_plays(bar, expected):
     for frame, j in ((1, 0), (5, 4)):
         bar[NAME] = j / 4
         bar.keyframe_insert(f'["{NAME}"]', frame=frame)
-    for point in bar.animation_data.action.fcurves[0].keyframe_points:
+    for point in scene.fcurves(bar)[0].keyframe_points:
         point.interpolation = 'LINEAR'
     path = os.path.join(TMP, "morph.blend")
     bpy.ops.wm.save_as_mainfile(filepath=path)

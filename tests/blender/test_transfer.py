@@ -99,8 +99,7 @@ def all_keys(source):
     transfer()
     names = [k.name for k in target.data.shape_keys.key_blocks]
     check(names == ["Basis", "Bend", "Twist"], f"keys {names}")
-    curve = target.data.shape_keys.animation_data.action.fcurves.find(
-        'key_blocks["Twist"].value')
+    curve = scene.fcurves(target.data.shape_keys).find('key_blocks["Twist"].value')
     check(curve is not None and [tuple(p.co) for p in curve.keyframe_points] ==
           [(1.0, 0.0), (10.0, 1.0)], "the Twist key is keyed as in the source")
     bpy.context.scene.frame_set(10)
