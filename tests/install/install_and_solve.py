@@ -51,3 +51,10 @@ if s.stat_status != "converged" or s.stat_inverted != 0 or s.stat_handle_error >
     raise RuntimeError(f"the installed add-on did not solve: {s.stat_status}")
 print(f"install test: passed (bar bent: {s.stat_iterations} iterations, volume ratio "
       f"{s.stat_volume_ratio:.4f}, 0 inverted tets)")
+# The solve factorized with the zip's own CHOLMOD (opened at run time from tetdeform/lib), next
+# to any CHOLMOD this Blender links itself (5.2 links SuiteSparse 7's).
+with open("/proc/self/maps") as maps:
+    cholmods = sorted({line.split()[-1] for line in maps if "/libcholmod.so" in line})
+print("install test: CHOLMOD libraries in this Blender:", ", ".join(cholmods))
+if not any(path.startswith(os.path.realpath(installed)) for path in cholmods):
+    raise RuntimeError(f"the solve did not use the bundled CHOLMOD of {installed}")

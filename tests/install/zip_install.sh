@@ -12,15 +12,20 @@ if [ "$(id -u)" -ne 0 ] || ! command -v unshare >/dev/null; then
 fi
 bash scripts/package.sh >/tmp/tetdeform-package.log 2>&1 || { cat /tmp/tetdeform-package.log; exit 1; }
 grep '^package:' /tmp/tetdeform-package.log
-zip_file="$(ls dist/tetdeform-*.zip | head -n1)"
+zip_file="$(ls dist/tetdeform-*[0-9].zip | head -n1)"  # not the -extension.zip
 module=(addon/tetdeform/_native*.so)
 
 needed() { ldd "$1" | awk '$2 == "=>" && $3 ~ /^\// {print $3}'; }
+# CHOLMOD is opened at run time (native/src/cholmod_library.cpp): ldd does not list it.
+cholmod="$(readlink -f "$(sed -n 's/^CHOLMOD_LIBRARY:FILEPATH=//p' build/CMakeCache.txt)")"
+# Blender's own libraries stay (compared as files: one library has several paths).
+blender_libs="$(needed /usr/bin/blender | xargs readlink -f)"
 hidden=()
-for lib in $(needed "${module[0]}"); do
-  grep -qxF "$lib" <(needed /usr/bin/blender) && continue
+for lib in $(needed "${module[0]}") "$cholmod" $(needed "$cholmod"); do
+  lib="$(readlink -f "$lib")"
+  grep -qxF "$lib" <<<"$blender_libs" && continue
   case "$(basename "$lib")" in libc.so*|libm.so*|libstdc++*|libgcc_s*|libgomp*) continue;; esac
-  hidden+=("$(readlink -f "$lib")")
+  [[ " ${hidden[*]} " == *" $lib "* ]] || hidden+=("$lib")
 done
 echo "zip install test: hiding ${hidden[*]}"
 user="$(mktemp -d)"
