@@ -1,21 +1,25 @@
 #!/usr/bin/env bash
 # Makes dist/tetdeform-<version>.zip: the tetdeform/ add-on folder with the native module built
-# for TETDEFORM_PYTHON (default /usr/bin/python3.11, Debian's Blender) and, in tetdeform/lib/,
-# the shared libraries it needs that a stock system may lack (TetGen, CHOLMOD and the rest of
-# SuiteSparse, METIS, BLAS/LAPACK), with their licence texts. The module finds them through its
-# RPATH ($ORIGIN/lib). Blender 3.4-4.1 install the zip under Preferences > Add-ons > Install,
-# 4.2+ as an extension (Install from Disk).
+# for TETDEFORM_PYTHON (default /usr/bin/python3.11, Debian's Blender 3.4), for the Python of each
+# root in TETDEFORM_PYTHON_ROOTS (space-separated; scripts/test.sh passes the chroots of
+# scripts/test-chroot.sh: Python 3.13 and 3.14), and, in tetdeform/lib/, the shared libraries they
+# need that a stock system may lack (TetGen, CHOLMOD and the rest of SuiteSparse, METIS,
+# BLAS/LAPACK), with their licence texts. Python imports the module whose suffix is its own
+# (_native.cpython-311-x86_64-linux-gnu.so, -313-, -314-), so one zip serves Blender 3.4 to 5.2.
+# Every module is compiled here, against the other Pythons' headers only (native/bindings/
+# CMakeLists.txt): they all link this machine's glibc and libraries, and share lib/, found
+# through their RPATH ($ORIGIN/lib). Blender 3.4-4.1 install the zip under Preferences > Add-ons >
+# Install, 4.2+ as an extension (Install from Disk).
 #
-# What stays a system dependency, and why: glibc (libc, libm; the module needs glibc >= the
+# What stays a system dependency, and why: glibc (libc, libm, libmvec; each module needs glibc >= the
 # version printed below), libstdc++ and libgcc_s (every desktop Linux has them, and Blender
 # itself links them), and libgomp: Blender may already have an OpenMP runtime loaded, and a
 # second copy of one in the same process is what OpenMP warns against.
 #
 # --extension: the archive Blender 4.2+'s own `blender --command extension build` makes of the
 # same folder (files at the archive's root, dist/tetdeform-<version>-extension.zip), checked by
-# `extension validate`; needs a Blender 4.2+ on PATH (scripts/test-blender4.sh runs it in the
-# Debian 13 chroot). --no-setup packages the module already built instead of running setup.sh
-# (the chroot builds its own for its Python).
+# `extension validate`; needs a Blender 4.2+ on PATH (scripts/test-chroot.sh builds it in its
+# chroots instead). --no-setup packages what is already built instead of running setup.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 extension=0 setup=1
@@ -38,7 +42,17 @@ if [ "${#modules[@]}" -ne 1 ]; then
   echo "package: several native modules (${modules[*]}); remove the stale ones" >&2
   exit 1
 fi
-module="${modules[0]}"
+# The other Pythons' modules, built afresh into build/modules/ (a stale one must not be shipped).
+read -r -a roots <<<"${TETDEFORM_PYTHON_ROOTS:-}"
+rm -rf build/modules
+if [ ${#roots[@]} -gt 0 ]; then
+  list="$(IFS=';'; echo "${roots[*]}")"
+  cmake -S . -B build -DTETDEFORM_PYTHON_ROOTS="$list" >/dev/null
+  cmake --build build --parallel "$(nproc)"
+  modules+=(build/modules/_native*.so)
+  [ ${#modules[@]} -eq $((1 + ${#roots[@]})) ] ||
+    { echo "package: expected a module for each of ${roots[*]}, got ${modules[*]}" >&2; exit 1; }
+fi
 # TetGen runs in this executable beside the module (addon/tetdeform/mesher.py); same RPATH.
 mesher=addon/tetdeform/tetdeform_mesher
 [ -x "$mesher" ] || { echo "package: $mesher was not built" >&2; exit 1; }
@@ -47,10 +61,19 @@ stage="$(mktemp -d)"
 trap 'rm -rf "$stage"' EXIT
 (cd addon && tar --exclude='__pycache__' --exclude='*.pyc' --exclude='lib' -cf - tetdeform) |
   tar -C "$stage" -xf -
+[ ${#modules[@]} -eq 1 ] || cp "${modules[@]:1}" "$stage/tetdeform/"
 mkdir -p "$stage/tetdeform/lib/licenses"
 
+# CHOLMOD is opened at run time (native/src/cholmod_library.cpp), so no ldd lists it: the one
+# the build found, under its soname, and what it needs.
+cholmod="$(sed -n 's/^CHOLMOD_LIBRARY:FILEPATH=//p' build/CMakeCache.txt)"
+runtime=()
+if [ -n "$cholmod" ] && [ -e "$cholmod" ]; then
+  runtime+=("$(objdump -p "$cholmod" | awk '$1 == "SONAME" {print $2}') $(readlink -f "$cholmod")")
+fi
+
 # Every library the loader resolves for the module or the mesher, less the system ones above.
-system='^(linux-vdso|ld-linux|libc\.so|libm\.so|libpthread|libdl|librt|libstdc\+\+|libgcc_s|libgomp)'
+system='^(linux-vdso|ld-linux|libc\.so|libm\.so|libmvec|libpthread|libdl|librt|libstdc\+\+|libgcc_s|libgomp)'
 bundled=()
 while read -r name path; do
   [[ "$name" =~ $system ]] && continue
@@ -61,18 +84,25 @@ while read -r name path; do
   if [ -n "$package" ] && [ -f "/usr/share/doc/$package/copyright" ]; then
     cp "/usr/share/doc/$package/copyright" "$stage/tetdeform/lib/licenses/$package.txt"
   fi
-done < <(ldd "$module" "$mesher" | awk '$2 == "=>" && $3 ~ /^\// {print $1, $3}' | sort -u)
+done < <({ printf '%s\n' "${runtime[@]}"
+           ldd "${modules[@]}" "$mesher" "${runtime[@]##* }" |
+             awk '$2 == "=>" && $3 ~ /^\// {print $1, $3}'; } | grep . | sort -u)
 
 mkdir -p dist
 ZIP="dist/tetdeform-$VERSION.zip"
 rm -f "$ZIP"
 (cd "$stage" && zip -qr "$OLDPWD/$ZIP" tetdeform)
-echo "package: wrote $ZIP ($(basename "$module"), bundling ${bundled[*]})"
-glibc="$(objdump -T "$module" "$mesher" "$stage"/tetdeform/lib/*.so* 2>/dev/null |
-         grep -o 'GLIBC_[0-9.]*' | sort -V -u | tail -n1)"
-glibcxx="$(objdump -T "$module" "$stage"/tetdeform/lib/*.so* 2>/dev/null |
-           grep -o 'GLIBCXX_[0-9.]*' | sort -V -u | tail -n1)"
-echo "package: needs $glibc or newer, libstdc++ with $glibcxx, libgcc_s and libgomp from the system"
+names=("${modules[@]##*/}")
+echo "package: wrote $ZIP (${names[*]}, bundling ${bundled[*]})"
+# The newest symbol versions each needs of what stays on the system (docs/addon.md states them).
+newest() { local pattern="$1"; shift; objdump -T "$@" 2>/dev/null | grep -o "$pattern" | sort -V -u | tail -n1; }
+libs=("$stage"/tetdeform/lib/*.so*)
+for module in "${modules[@]}"; do
+  glibc="$(newest 'GLIBC_[0-9.]*' "$module" "$mesher" "${libs[@]}")"
+  glibcxx="$(newest 'GLIBCXX_[0-9.]*' "$module" "$mesher" "${libs[@]}")"
+  echo "package: ${module##*/} needs $glibc or newer, libstdc++ with $glibcxx," \
+       "libgcc_s and libgomp from the system"
+done
 
 if [ "$extension" = 1 ]; then
   EXT="dist/tetdeform-$VERSION-extension.zip"

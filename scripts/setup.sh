@@ -9,7 +9,7 @@ cd "$(dirname "$0")/.."
 # xvfb, xauth: the GUI tests (tests/gui) run Blender's real window on a virtual X server.
 PACKAGES=(g++ cmake ninja-build libeigen3-dev libtet1.5-dev pybind11-dev python3-dev python3-numpy
           python3-pytest libsuitesparse-dev libopenblas0-openmp libgtest-dev blender zip
-          debootstrap clang-14 libclang-rt-14-dev libomp-14-dev xvfb xauth)  # clang: libFuzzer (fuzz.sh)
+          unzip debootstrap clang-14 libclang-rt-14-dev libomp-14-dev xvfb xauth)  # clang: libFuzzer (fuzz.sh)
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -128,6 +128,10 @@ def test_a_mesher_unpacked_without_its_mode_bits_is_made_executable(monkeypatch,
     copy = tmp_path / "tetdeform_mesher"
     shutil.copyfile(mesher.EXECUTABLE, copy)
     os.chmod(copy, 0o644)
+    # An unpacked zip's mesher finds TetGen in lib/ beside it ($ORIGIN/lib), as the copy must.
+    lib = os.path.join(os.path.dirname(mesher.EXECUTABLE), "lib")
+    if os.path.isdir(lib):
+        os.symlink(lib, tmp_path / "lib")
     monkeypatch.setattr(mesher, "EXECUTABLE", str(copy))
     V, F = cube_surface()
     assert td.tetrahedralize(V, F).num_tets > 0
