@@ -5,7 +5,7 @@ cd "$(dirname "$0")/.."
 
 # libopenblas0-openmp: CHOLMOD's supernodal factorization is dense BLAS; the reference BLAS is
 # several times slower, and the OpenMP build shares our OpenMP threads instead of spinning its own.
-# debootstrap: scripts/test-blender4.sh makes a Debian 13 chroot with it to test on Blender 4.3.
+# debootstrap: scripts/test-chroot.sh makes Debian 13 and unstable chroots with it (Blender 4.3, 5.2).
 # xvfb, xauth: the GUI tests (tests/gui) run Blender's real window on a virtual X server.
 PACKAGES=(g++ cmake ninja-build libeigen3-dev libtet1.5-dev pybind11-dev python3-dev python3-numpy
           python3-pytest libsuitesparse-dev libopenblas0-openmp libgtest-dev blender zip

@@ -245,15 +245,18 @@ class TransferRun:
 
     def accept(self, result):
         problem = self.problems[len(self.results)]
+        # Apart, every target tet follows the nearest source tet by extrapolation, which may or
+        # may not be solvable (it was on Blender 3.4's subdivided Suzanne, not on 5.2's): the
+        # cause the user must hear is that the two do not overlap.
+        if result.stats["unmatched"] == self.target.mesh.num_tets:
+            raise operators.UserError(f"'{self.target.name}' and '{self.source.name}' do not "
+                                      "overlap: Overlap needs the target's rest shape where the "
+                                      "source's is (move one onto the other)")
         if not result.ok:
             raise operators.UserError(f"{problem.label[:1].upper() + problem.label[1:]} could not "
                                       "be transferred "
                                       f"without inverting a tet ({result.stats['message']}); "
                                       "nothing was changed")
-        if result.stats["unmatched"] == self.target.mesh.num_tets:
-            raise operators.UserError(f"'{self.target.name}' and '{self.source.name}' do not "
-                                      "overlap: Overlap needs the target's rest shape where the "
-                                      "source's is (move one onto the other)")
         self.results.append(result)
 
     def abort(self):

@@ -2,7 +2,7 @@
 bends a bar through the installed add-on.
   -- --zip Z: zip_install.sh; installs Z with Blender's own (3.4-4.1) add-on installer into
      BLENDER_USER_SCRIPTS and enables it.
-  -- --extension: test-blender4.sh; Blender 4.2+'s `blender --command extension install-file -e`
+  -- --extension: test-chroot.sh; Blender 4.2+'s `blender --command extension install-file -e`
      installed and enabled it beforehand, as bl_ext.user_default.tetdeform."""
 import os
 import subprocess

@@ -52,7 +52,8 @@ def twist_turn(rest, deformed):
             continue
         P = rest[ring, :2] - rest[ring, :2].mean(axis=0)
         Q = deformed[ring, :2] - deformed[ring, :2].mean(axis=0)
-        angles.append(np.arctan2(np.cross(P, Q).sum(), (P * Q).sum()))
+        cross = P[:, 0] * Q[:, 1] - P[:, 1] * Q[:, 0]  # numpy 2 deprecates np.cross in 2-D
+        angles.append(np.arctan2(cross.sum(), (P * Q).sum()))
     return np.degrees(np.unwrap(angles)[-1])
 
 
