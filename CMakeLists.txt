@@ -1,5 +1,6 @@
 cmake_minimum_required(VERSION 3.18)
 project(tetdeform LANGUAGES CXX VERSION 0.1.0)
+include(native/ccache.cmake)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

@@ -1,15 +1,22 @@
 #!/usr/bin/env bash
 # The native library, its GoogleTest suites and the pytest suite under AddressSanitizer and
-# UndefinedBehaviorSanitizer: a second build in build-asan/ (RelWithDebInfo), its Python module
+# UndefinedBehaviorSanitizer: a second build in build-asan/ (-O1 -g1, below), its Python module
 # in build-asan/python/tetdeform beside a copy of the pure-Python package, and pytest run with
-# the ASan runtime preloaded into the interpreter. Any report fails the run.
+# the ASan runtime preloaded into the interpreter. Any report fails the run. Every translation
+# unit is instrumented: with the tests' own code built without ASan, Eigen's aligned allocation
+# no longer matched across the two (a test freed a library matrix 16 bytes inside its block:
+# "attempting free on address which was not malloc()-ed").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PYTHON="${TETDEFORM_PYTHON:-/usr/bin/python3.11}"
+# -O1 with line tables only (-g1) rather than RelWithDebInfo's -O2 -g: the reports keep their
+# files and lines, and the build, most of this script's time, is shorter (docs/hardening.md).
+# (RelWithDebInfo with its flags replaced: pybind11 strips modules of other build types.)
 flags="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
 package=build-asan/python/tetdeform
 mkdir -p "$package"
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPython_EXECUTABLE="$PYTHON" \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
   -DCMAKE_CXX_FLAGS="$flags" -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
   -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" -DTETDEFORM_BUILD_BENCH=OFF \
   -DTETDEFORM_MODULE_DIR="$PWD/$package" >/dev/null

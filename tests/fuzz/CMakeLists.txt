@@ -2,6 +2,7 @@
 # with clang's coverage instrumentation and sanitizers in a build directory of its own.
 cmake_minimum_required(VERSION 3.18)
 project(tetdeform_fuzz LANGUAGES CXX)
+include(${CMAKE_CURRENT_SOURCE_DIR}/../../native/ccache.cmake)
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
