@@ -34,10 +34,12 @@ double diagonal(const TetMesh& m) {
   return (m.rest().colwise().maxCoeff() - m.rest().colwise().minCoeff()).norm();
 }
 
-// Runs the session until it has nothing left to do; returns the last run's result.
+// Runs the session until it has nothing left to do; returns the last run's result. It runs at
+// least once: on a fast machine the updates before may have settled it already, and the
+// result to check is then that of one more run from the settled state.
 SolveResult settle(Session& session) {
-  SolveResult r;
-  for (int i = 0; i < 200 && !session.done(); ++i) r = session.run(0.01);
+  SolveResult r = session.run(0.01);
+  for (int i = 1; i < 200 && !session.done(); ++i) r = session.run(0.01);
   return r;
 }
 
