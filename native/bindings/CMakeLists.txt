@@ -5,8 +5,9 @@ set(PYBIND11_FINDPYTHON ON)
 find_package(Python 3.7 REQUIRED COMPONENTS Interpreter Development.Module)
 find_package(pybind11 2.6 CONFIG REQUIRED)
 
-pybind11_add_module(_native module.cpp bind_mesh.cpp bind_solver.cpp bind_meshing.cpp
-                    bind_applications.cpp bind_transfer.cpp bind_meshik.cpp)
+set(TETDEFORM_BINDING_SOURCES module.cpp bind_mesh.cpp bind_solver.cpp bind_meshing.cpp
+    bind_applications.cpp bind_transfer.cpp bind_meshik.cpp)
+pybind11_add_module(_native ${TETDEFORM_BINDING_SOURCES})
 target_link_libraries(_native PRIVATE tetdeform)
 target_compile_options(_native PRIVATE -Wall -Wextra)
 # scripts/package.sh bundles the shared libraries the module needs in tetdeform/lib/. DT_RPATH
@@ -34,8 +35,6 @@ message(STATUS "tetdeform: Python module for ${Python_EXECUTABLE} (${Python_VERS
 # scripts/package.sh bundles), and one zip serves every Python (docs/addon.md). Each module is
 # written to ${CMAKE_BINARY_DIR}/modules/ as _native<that Python's extension suffix>.
 set(TETDEFORM_PYTHON_ROOTS "" CACHE STRING "Roots of systems whose Python headers to build the module for as well")
-set(TETDEFORM_BINDING_SOURCES module.cpp bind_mesh.cpp bind_solver.cpp bind_meshing.cpp
-    bind_applications.cpp bind_transfer.cpp bind_meshik.cpp)
 foreach(root ${TETDEFORM_PYTHON_ROOTS})
   file(GLOB headers LIST_DIRECTORIES true "${root}/usr/include/python3.*")
   list(FILTER headers INCLUDE REGEX "/python3\\.[0-9]+$")
