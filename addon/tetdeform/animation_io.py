@@ -122,6 +122,18 @@ def new_fcurve(owner, data_path, group):
     return curve
 
 
+def property_values(id_data, name, frames):
+    """(values at frames, animated) of id_data's custom property `name`: its F-curve evaluated
+    at each frame, or its current value at every frame when no (unmuted) F-curve animates it.
+    No frame is set for it, so nothing else is evaluated."""
+    curves = fcurves(id_data)
+    curve = (curves.find(f'["{bpy.utils.escape_identifier(name)}"]') if curves is not None
+             else None)
+    if curve is None or curve.mute:
+        return np.full(len(frames), float(id_data[name])), False
+    return np.array([curve.evaluate(frame) for frame in frames], dtype=np.float64), True
+
+
 def key_frames(obj, names, frames):
     """Keys the values of shape keys names[i] so that exactly one of them is 1 at each frame:
     names[i] at frames[i] (and the first before, the last after the range), CONSTANT
@@ -292,6 +304,7 @@ class ModalJobs:
         finish()             writes what was accepted; returns (level, message) reports
         abort()              on Esc or an error: puts back what the run changed meanwhile
         cancel_message       reported on Esc
+        status()             optional: where the run is, for the status bar ("frame 3 of 24")
 
     execute() runs it synchronously (scripts, background); invoke() modally with Esc."""
 
@@ -352,8 +365,15 @@ class ModalJobs:
         wm.progress_begin(0, self._run.total)
         self._timer = wm.event_timer_add(0.02, window=context.window)
         wm.modal_handler_add(self)
-        context.workspace.status_text_set(f"{self.bl_label}: running... Esc to cancel")
+        self._status = None
+        self._show_status(context)
         return {'RUNNING_MODAL'}
+
+    def _show_status(self, context):
+        status = self._run.status() if hasattr(self._run, "status") else "running"
+        if status != self._status:  # set only on change: each call redraws the status bar
+            self._status = status
+            context.workspace.status_text_set(f"{self.bl_label}: {status}... Esc to cancel")
 
     def _end(self, context):
         wm = context.window_manager
@@ -370,6 +390,7 @@ class ModalJobs:
             return {'CANCELLED'}
         if event.type == 'TIMER':
             context.window_manager.progress_update(self._run.progress())
+            self._show_status(context)
             if self._job.done:
                 return self._step(context)
         return {'PASS_THROUGH'} if event.type in operators._NAVIGATION else {'RUNNING_MODAL'}

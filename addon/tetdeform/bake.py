@@ -19,7 +19,9 @@ AUTO_MAX_FRAMES = 250
 AUTO_MAX_POINTS = 5_000_000  # frames x vertices, 60 MB of keys
 
 
-class TetDeformBakeSettings(PropertyGroup):
+class FrameRangeOutput:
+    """The settings Bake Handles and Bake Morph share (a mixin of their PropertyGroups): the
+    range, the output, and the figures of the last bake."""
     use_scene_range: BoolProperty(name="Scene Range", default=True,
                                   description="Bake the scene's frame range")
     frame_start: IntProperty(name="Start", default=1, description="First frame to bake")
@@ -32,13 +34,10 @@ class TetDeformBakeSettings(PropertyGroup):
                 "frame; they add to the object's other shape keys"),
                ('POINT_CACHE', "Point Cache", "A .pc2 file played by a Mesh Cache modifier: "
                 "light .blend files for long ranges and dense meshes")))
-    key_prefix: StringProperty(
-        name="Key Prefix", default=DEFAULT_PREFIX,
-        description="Names of the frame keys ('<prefix> 0001') and of the Mesh Cache modifier; "
-                    "baking again replaces them")
     cache_file: StringProperty(
         name="Cache File", default="", subtype='FILE_PATH',
-        description="The .pc2 file to write (empty: '<object name>.pc2' next to the .blend)")
+        description="The .pc2 file to write (empty: one named after the object, next to the "
+                    ".blend)")
     # --- the last bake, shown in the panel ---
     has_stats: BoolProperty(default=False)
     stat_frames: IntProperty(name="Frames")
@@ -51,15 +50,23 @@ class TetDeformBakeSettings(PropertyGroup):
     stat_inverted: IntProperty(name="Inverted Tets")
 
 
+class TetDeformBakeSettings(FrameRangeOutput, PropertyGroup):
+    key_prefix: StringProperty(
+        name="Key Prefix", default=DEFAULT_PREFIX,
+        description="Names of the frame keys ('<prefix> 0001') and of the Mesh Cache modifier; "
+                    "baking again replaces them")
+
+
 def frame_range(context, settings):
     if settings.use_scene_range:
         return context.scene.frame_start, context.scene.frame_end
     return settings.frame_start, settings.frame_end
 
 
-def cache_path(obj, settings):
-    """(path as stored in the modifier, absolute path) of the point cache."""
-    path = settings.cache_file or f"//{bpy.path.clean_name(obj.name)}.pc2"
+def cache_path(obj, settings, stem=None):
+    """(path as stored in the modifier, absolute path) of the point cache; by default
+    '//<stem>.pc2' (stem: the object's name)."""
+    path = settings.cache_file or f"//{bpy.path.clean_name(stem or obj.name)}.pc2"
     if path.startswith("//") and not bpy.data.filepath:
         raise operators.UserError("The point cache goes next to the .blend file: save the file "
                                   "first, or set an absolute Cache File")
@@ -133,13 +140,24 @@ def _unreached(frame, result):
             "more tets")
 
 
-class BakeRun:
-    """The frames of one bake, solved one after the other (see animation_io.ModalJobs)."""
+def _result_key(obj):
+    keys = obj.data.shape_keys
+    return keys.key_blocks.get(obj.tetdeform.result_shape_key) if keys is not None else None
 
-    def __init__(self, context, obj):
-        settings = obj.tetdeform_bake
-        if not settings.key_prefix.strip():
-            raise operators.UserError("Give the bake a Key Prefix")
+
+class FrameBake:
+    """What Bake Handles and Bake Morph share, whatever solves their frames: the range and
+    output of their settings (Object.<settings_attribute>, a FrameRangeOutput), the frames'
+    object-space points (self.points, one (#V, 3) array per frame from the first on) with the
+    solves' figures, and finish(): writing them as keyed shape keys or a point cache in place of
+    the previous bake of the same prefix, and the figures. A subclass solves (next_job, accept,
+    progress of animation_io.ModalJobs) and may act around the writing (_before_write,
+    _after_write, _reports)."""
+
+    settings_attribute = None
+
+    def __init__(self, context, obj, prefix, cache_stem=None):
+        settings = getattr(obj, self.settings_attribute)
         first, last = frame_range(context, settings)
         if last < first:
             raise operators.UserError(f"The frame range {first}..{last} is empty: the end must "
@@ -148,22 +166,110 @@ class BakeRun:
         self.frames = list(range(first, last + 1))
         self.total = len(self.frames)
         self.output = resolve_output(settings, self.total, len(obj.data.vertices))
-        self.path = cache_path(obj, settings) if self.output == 'POINT_CACHE' else None
-        self.prefix = settings.key_prefix.strip()
-        self.original_frame = (self.scene.frame_current, self.scene.frame_subframe)
-        self.points, self.previous, self.stopped = [], None, None
+        self.path = cache_path(obj, settings, cache_stem) if self.output == 'POINT_CACHE' else None
+        self.prefix = prefix
+        self.points, self.stopped = [], None
         self.iterations, self.min_det, self.inverted = 0, np.inf, 0
         self.solve_seconds = 0.0
         self.started = time.perf_counter()
-        self._job = None
-        self._reads = operators.CachedReads()
-        self._paused = _pause_bake(obj, self.prefix)
 
     def object(self):
         obj = bpy.data.objects.get(self.object_name)
         if obj is None:
             raise operators.UserError(f"'{self.object_name}' was deleted during the bake")
         return obj
+
+    def add_figures(self, iterations, seconds, min_det, inverted):
+        self.iterations += iterations
+        self.solve_seconds += seconds
+        self.min_det = min(self.min_det, min_det)
+        self.inverted += inverted
+
+    def status(self):
+        """What the status bar says while the bake runs."""
+        return f"frame {min(int(self.progress()) + 1, self.total)} of {self.total}"
+
+    def _before_write(self, obj):
+        pass
+
+    def _after_write(self, obj):
+        pass
+
+    def _reports(self, obj):
+        """Reports beyond the summary (level, message)."""
+        return []
+
+    def finish(self):
+        obj = self.object()
+        if not self.points:
+            raise operators.UserError(f"{self.stopped}. Nothing was baked")
+        frames = self.frames[:len(self.points)]
+        writing = time.perf_counter()
+        self._before_write(obj)
+        if self.output == 'POINT_CACHE':  # first, so that a file that cannot be written
+            stored, absolute = self.path   # leaves the previous bake as it was
+            try:
+                animation_io.write_pc2(absolute, self.points, frames[0])
+            except OSError as error:
+                raise operators.UserError(f"Cannot write the point cache {absolute}: "
+                                          f"{error.strerror or error}") from None
+        remove_bake(obj, self.prefix)
+        if self.output == 'KEYS':
+            digits = max(4, len(str(frames[-1])))
+            names = [animation_io.key_name(self.prefix, f, digits) for f in frames]
+            animation_io.add_keys(obj, names, self.points)
+            animation_io.key_frames(obj, names, frames)
+            what = f"{len(names)} shape keys '{names[0]}'..'{names[-1]}'"
+        else:
+            animation_io.attach_mesh_cache(self.context, obj, self.prefix, stored, frames[0])
+            what = f"the point cache {absolute} (Mesh Cache modifier '{self.prefix}')"
+        self._after_write(obj)
+        end = time.perf_counter()
+        seconds = end - self.started
+        self._store_stats(getattr(obj, self.settings_attribute), len(frames), seconds,
+                          end - writing)
+        reports = [('INFO', f"Baked frames {frames[0]}..{frames[-1]} in {seconds:.1f} s to "
+                            f"{what}; min det J {self.min_det:.3g}, {self.inverted} inverted "
+                            "tets")]
+        result_key = _result_key(obj)
+        if self.output == 'KEYS' and result_key is not None and result_key.value > 0:
+            reports.append(('WARNING', f"The Solve result key '{result_key.name}' is on and adds "
+                                       "its deformation to the bake: set its value to 0"))
+        reports += self._reports(obj)
+        if self.stopped is not None:
+            reports.append(('ERROR', f"{self.stopped}. The bake stopped there; frames "
+                                     f"{frames[0]}..{frames[-1]} were baked and kept"))
+        return reports
+
+    def _store_stats(self, settings, frames, seconds, write_seconds):
+        settings.has_stats = True
+        settings.stat_frames = frames
+        settings.stat_output = "shape keys" if self.output == 'KEYS' else "point cache"
+        settings.stat_seconds = seconds
+        settings.stat_solve_seconds = self.solve_seconds
+        settings.stat_write_seconds = write_seconds
+        settings.stat_iterations = self.iterations
+        settings.stat_min_det = self.min_det
+        settings.stat_inverted = self.inverted
+
+
+class BakeRun(FrameBake):
+    """The frames of one bake of the handles, solved one after the other, each from the frame
+    before (see animation_io.ModalJobs)."""
+
+    settings_attribute = "tetdeform_bake"
+    cancel_message = "Bake cancelled: nothing was changed"
+
+    def __init__(self, context, obj):
+        prefix = obj.tetdeform_bake.key_prefix.strip()
+        if not prefix:
+            raise operators.UserError("Give the bake a Key Prefix")
+        super().__init__(context, obj, prefix)
+        self.original_frame = (self.scene.frame_current, self.scene.frame_subframe)
+        self.previous = None
+        self._job = None
+        self._reads = operators.CachedReads()
+        self._paused = _pause_bake(obj, self.prefix)
 
     def next_job(self):
         if self.stopped is not None or len(self.points) == self.total:
@@ -192,16 +298,13 @@ class BakeRun:
         obj = self.object()
         self.points.append(operators.result_object_points(obj, result).astype(np.float32))
         self.previous = result
-        self.iterations += result.stats["iterations"]
-        self.solve_seconds += result.stats["seconds"]
-        self.min_det = min(self.min_det, result.stats["min_det"])
-        self.inverted += result.stats["inverted"]
+        stats = result.stats
+        self.add_figures(stats["iterations"], stats["seconds"], stats["min_det"],
+                         stats["inverted"])
 
     def _restore_frame(self):
         frame, subframe = self.original_frame
         self.scene.frame_set(frame, subframe=subframe)
-
-    cancel_message = "Bake cancelled: nothing was changed"
 
     def abort(self):
         obj = bpy.data.objects.get(self.object_name)
@@ -211,61 +314,14 @@ class BakeRun:
 
     def finish(self):
         self._restore_frame()
-        obj = self.object()
-        if not self.points:
-            raise operators.UserError(f"{self.stopped}. Nothing was baked")
-        frames = self.frames[:len(self.points)]
-        writing = time.perf_counter()
+        return super().finish()
+
+    def _before_write(self, obj):
         _resume_bake(obj, self._paused)  # what remove_bake does not remove stays as it was
         self._paused = []
-        if self.output == 'POINT_CACHE':  # first, so that a file that cannot be written
-            stored, absolute = self.path   # leaves the previous bake as it was
-            try:
-                animation_io.write_pc2(absolute, self.points, frames[0])
-            except OSError as error:
-                raise operators.UserError(f"Cannot write the point cache {absolute}: "
-                                          f"{error.strerror or error}") from None
-        remove_bake(obj, self.prefix)
-        if self.output == 'KEYS':
-            digits = max(4, len(str(frames[-1])))
-            names = [animation_io.key_name(self.prefix, f, digits) for f in frames]
-            animation_io.add_keys(obj, names, self.points)
-            animation_io.key_frames(obj, names, frames)
-            what = f"{len(names)} shape keys '{names[0]}'..'{names[-1]}'"
-        else:
-            animation_io.attach_mesh_cache(self.context, obj, self.prefix, stored, frames[0])
-            what = f"the point cache {absolute} (Mesh Cache modifier '{self.prefix}')"
+
+    def _after_write(self, obj):
         self._restore_frame()  # evaluates the new bake at the user's frame
-        end = time.perf_counter()
-        seconds = end - self.started
-        self._store_stats(obj.tetdeform_bake, len(frames), seconds, end - writing)
-        reports = [('INFO', f"Baked frames {frames[0]}..{frames[-1]} in {seconds:.1f} s to "
-                            f"{what}; min det J {self.min_det:.3g}, {self.inverted} inverted "
-                            "tets")]
-        result_key = _result_key(obj)
-        if self.output == 'KEYS' and result_key is not None and result_key.value > 0:
-            reports.append(('WARNING', f"The Solve result key '{result_key.name}' is on and adds "
-                                       "its deformation to the bake: set its value to 0"))
-        if self.stopped is not None:
-            reports.append(('ERROR', f"{self.stopped}. The bake stopped there; frames "
-                                     f"{frames[0]}..{frames[-1]} were baked and kept"))
-        return reports
-
-    def _store_stats(self, settings, frames, seconds, write_seconds):
-        settings.has_stats = True
-        settings.stat_frames = frames
-        settings.stat_output = "shape keys" if self.output == 'KEYS' else "point cache"
-        settings.stat_seconds = seconds
-        settings.stat_solve_seconds = self.solve_seconds
-        settings.stat_write_seconds = write_seconds
-        settings.stat_iterations = self.iterations
-        settings.stat_min_det = self.min_det
-        settings.stat_inverted = self.inverted
-
-
-def _result_key(obj):
-    keys = obj.data.shape_keys
-    return keys.key_blocks.get(obj.tetdeform.result_shape_key) if keys is not None else None
 
 
 class OBJECT_OT_tetdeform_bake(animation_io.ModalJobs, operators._MeshOperator, Operator):
@@ -297,34 +353,39 @@ class VIEW3D_PT_tetdeform_bake(ui._Sidebar, Panel):
     bl_options = {'DEFAULT_CLOSED'}
 
     def draw(self, context):
-        layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
-        obj = context.active_object
-        settings = obj.tetdeform_bake
-        layout.prop(settings, "use_scene_range")
-        if settings.use_scene_range:
-            layout.label(text=f"Frames {context.scene.frame_start}..{context.scene.frame_end}")
-        else:
-            column = layout.column(align=True)
-            column.prop(settings, "frame_start")
-            column.prop(settings, "frame_end")
-        layout.prop(settings, "output")
-        if settings.output != 'KEYS':
-            layout.prop(settings, "cache_file")
-        layout.prop(settings, "key_prefix")
-        row = layout.row(align=True)
-        row.operator("object.tetdeform_bake", icon='REC')
-        row.operator("object.tetdeform_bake_clear", text="", icon='X')
-        if settings.has_stats:
-            animation_io.draw_figures(layout, (
-                ("Baked", f"{settings.stat_frames} frames, {settings.stat_output}"),
-                ("Time", f"{settings.stat_seconds:.2f} s"),
-                ("Solving", f"{settings.stat_solve_seconds:.2f} s"),
-                ("Writing", f"{settings.stat_write_seconds:.2f} s"),
-                ("Iterations", str(settings.stat_iterations)),
-                ("Min det J", f"{settings.stat_min_det:.4g}"),
-                ("Inverted tets", str(settings.stat_inverted))))
+        draw_panel(self.layout, context, context.active_object.tetdeform_bake, ("key_prefix",),
+                   "object.tetdeform_bake", "object.tetdeform_bake_clear")
+
+
+def draw_panel(layout, context, settings, more, operator, clear_operator):
+    """The panel of a bake (a FrameRangeOutput's settings, the properties `more`, the bake and
+    clear buttons, the last bake's figures): Bake Handles' and Bake Morph's."""
+    layout.use_property_split = True
+    layout.use_property_decorate = False
+    layout.prop(settings, "use_scene_range")
+    if settings.use_scene_range:
+        layout.label(text=f"Frames {context.scene.frame_start}..{context.scene.frame_end}")
+    else:
+        column = layout.column(align=True)
+        column.prop(settings, "frame_start")
+        column.prop(settings, "frame_end")
+    layout.prop(settings, "output")
+    if settings.output != 'KEYS':
+        layout.prop(settings, "cache_file")
+    for name in more:
+        layout.prop(settings, name)
+    row = layout.row(align=True)
+    row.operator(operator, icon='REC')
+    row.operator(clear_operator, text="", icon='X')
+    if settings.has_stats:
+        animation_io.draw_figures(layout, (
+            ("Baked", f"{settings.stat_frames} frames, {settings.stat_output}"),
+            ("Time", f"{settings.stat_seconds:.2f} s"),
+            ("Solving", f"{settings.stat_solve_seconds:.2f} s"),
+            ("Writing", f"{settings.stat_write_seconds:.2f} s"),
+            ("Iterations", str(settings.stat_iterations)),
+            ("Min det J", f"{settings.stat_min_det:.4g}"),
+            ("Inverted tets", str(settings.stat_inverted))))
 
 
 _classes = (TetDeformBakeSettings, OBJECT_OT_tetdeform_bake, OBJECT_OT_tetdeform_bake_clear,
