@@ -26,9 +26,11 @@ from .api import __all__  # noqa: E402
 
 # The add-on half needs bpy: import it only inside Blender, so plain python3 gets just the API.
 if importlib.util.find_spec("bpy") is not None:
-    from . import bake, deformation_transfer, learning, live, morph, operators, properties, ui
+    from . import (bake, deformation_transfer, learning, live, morph, morph_bake, operators,
+                   properties, ui)
 
-    _modules = (properties, operators, ui, learning, live, bake, morph, deformation_transfer)
+    _modules = (properties, operators, ui, learning, live, bake, morph, morph_bake,
+                deformation_transfer)
 
     def register():
         for module in _modules:

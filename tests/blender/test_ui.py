@@ -52,7 +52,7 @@ def draw_all(context):
     shown = []
     for panel_class in (addon.ui._classes + addon.bake._classes + addon.morph._classes
                         + addon.learning._classes + addon.deformation_transfer._classes
-                        + addon.live._classes):
+                        + addon.live._classes + addon.morph_bake._classes):
         if not issubclass(panel_class, bpy.types.Panel) or not panel_class.poll(context):
             continue
         panel = type("Drawn", (), {"layout": CheckingLayout(shown)})()
@@ -82,6 +82,9 @@ check(("operator", "object.tetdeform_bake") in shown and ("prop", "output") in s
       "the Bake Handles panel shows its settings and button")
 check(("operator", "object.tetdeform_morph") in shown and ("list", "targets") in shown,
       "the Morph panel shows its To list and button")
+check(("operator", "object.tetdeform_morph_bake") in shown
+      and ("operator", "object.tetdeform_morph_bake_clear") in shown,
+      "the Bake Morph panel shows its buttons")
 check(("operator", "object.tetdeform_live") in shown and ("prop", "budget") in shown,
       "the Live panel shows its button and budget")
 scene.clear_scene()

@@ -1,0 +1,165 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Bake Morph: the morph solved exactly at the slider's value on every frame of a range, where
+the driven in-betweens only crossfade between solved samples (which shrinks whatever turns).
+The slider's F-curve is evaluated at each frame (no frame is set), the morph (morph.MorphRun's
+shapes, bind and anchors) is solved at those values in one sequence, each from the one before,
+and the frames are written as Bake Handles writes them (bake.FrameBake): shape keys keyed one
+per frame, or a PC2 point cache played by a Mesh Cache modifier, named '<morph name> Bake'.
+While baked, the morph's in-between keys are muted so that they do not add on top; Clear Morph
+Bake removes the bake and unmutes them. Settings: Object.tetdeform_morph_bake."""
+import bpy
+import numpy as np
+from bpy.types import Operator, Panel, PropertyGroup
+
+from . import animation_io, bake, morph, operators, ui
+
+
+class TetDeformMorphBakeSettings(bake.FrameRangeOutput, PropertyGroup):
+    """Bake Morph's range and output, and its last figures."""
+
+
+def bake_prefix(name):
+    """The name of a morph's baked frame keys and Mesh Cache modifier: not '<name> <number>',
+    so the morph's own in-betweens and the bake never take each other's keys."""
+    return f"{name} Bake"
+
+
+def samples_for(values, step):
+    """The sorted samples solved for the frames' values s (in [0, K-1]): every distinct value,
+    and from 0 on enough samples between them that no step is longer than `step`. The Morph
+    steps by its in-betweens' spacing, and so does the bake whatever the slider does (a jump, a
+    range starting at 0.9): each sample starts from the one before, and small steps follow the
+    branch the Morph followed instead of another minimum of a large turn."""
+    samples = [0.0]
+    for value in np.unique(values):
+        gap = value - samples[-1]
+        if gap <= 0:
+            continue
+        count = int(np.ceil(gap / step - 1e-9))
+        samples += [samples[-1] + gap * k / count for k in range(1, count)] + [float(value)]
+    return samples
+
+
+def _set_inbetweens_muted(obj, name, mute):
+    keys = obj.data.shape_keys
+    for key_name in animation_io.owned_keys(obj, name):
+        keys.key_blocks[key_name].mute = mute
+
+
+class MorphBakeRun(bake.FrameBake):
+    """The morph solved at the slider's value of each frame, as one job (animation_io.ModalJobs)."""
+
+    settings_attribute = "tetdeform_morph_bake"
+    cancel_message = "Bake Morph cancelled: nothing was changed"
+
+    def __init__(self, context, obj):
+        self.name = obj.tetdeform_morph.name.strip()
+        if self.name and (not animation_io.owned_keys(obj, self.name)
+                          or self.name not in obj.keys()):
+            raise operators.UserError(f"'{obj.name}' has no morph '{self.name}' yet (its "
+                                      "in-between keys and slider): press Morph first, then key "
+                                      "the slider and bake it")
+        self.morph = morph.MorphRun(context, obj)  # the shapes, bind and anchors, checked
+        prefix = bake_prefix(self.name)
+        super().__init__(context, obj, prefix, cache_stem=f"{obj.name} {prefix}")
+        values, self.animated = animation_io.property_values(obj, self.name, self.frames)
+        # The drivers clamp the slider to 0..1 as well; 1 is the chain's last shape.
+        self.values = np.clip(values, 0.0, 1.0)
+        s = self.values * (len(self.morph.labels) - 1)
+        samples = samples_for(s, 1.0 / (obj.tetdeform_morph.inbetweens + 1))
+        self.rows = np.searchsorted(samples, s)  # exact: the samples hold the values themselves
+        self.morph.problem.samples = samples
+
+    def next_job(self):
+        return self.morph.next_job()
+
+    def progress(self):
+        """Frames whose value is solved (the samples are solved in order)."""
+        return int(np.count_nonzero(self.rows < self.morph.progress()))
+
+    def accept(self, outcome):
+        self.morph.accept(outcome)  # refuses an unreached sample or an inverted tet
+        frame = self.morph.frame
+        points = {row: frame.object_points(outcome.points(row)).astype(np.float32)
+                  for row in np.unique(self.rows)}
+        self.points = [points[row] for row in self.rows]
+        self.add_figures(sum(s.get("iterations", 0) for s in outcome.sequence.stats),
+                         outcome.seconds, min(q["min_det"] for q in outcome.quality),
+                         sum(q["inverted"] for q in outcome.quality))
+
+    def abort(self):
+        pass  # nothing is changed before finish()
+
+    def _after_write(self, obj):
+        _set_inbetweens_muted(obj, self.name, True)
+        obj.data.update()
+
+    def _reports(self, obj):
+        distinct = len(np.unique(self.rows))
+        reports = [('INFO', f"The morph '{self.name}' solved at {distinct} slider values "
+                            f"({len(self.morph.problem.samples)} samples); its in-between keys "
+                            "are muted while the bake plays (Clear Morph Bake turns them on)")]
+        if not self.animated:
+            reports.append(('WARNING', f"The slider '{self.name}' is not animated: every frame "
+                                       f"shows it at {self.values[0]:.3g}. Key it, then bake "
+                                       "again"))
+        return reports
+
+
+class OBJECT_OT_tetdeform_morph_bake(animation_io.ModalJobs, operators._MeshOperator, Operator):
+    """Solve the morph exactly at the slider's value on every frame of the range and write the
+    frames as keyed shape keys or a point cache (the in-betweens are muted meanwhile); baking
+    again replaces them. Esc cancels"""
+    bl_idname = "object.tetdeform_morph_bake"
+    bl_label = "Bake Morph"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    run_class = MorphBakeRun
+
+
+class OBJECT_OT_tetdeform_morph_bake_clear(operators._MeshOperator, Operator):
+    """Remove the baked morph (its frame keys or Mesh Cache modifier; the .pc2 file stays) and
+    turn the morph's driven in-betweens on again"""
+    bl_idname = "object.tetdeform_morph_bake_clear"
+    bl_label = "Clear Morph Bake"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def execute(self, context):
+        obj = context.active_object
+        name = obj.tetdeform_morph.name.strip()
+        bake.remove_bake(obj, bake_prefix(name))
+        _set_inbetweens_muted(obj, name, False)
+        obj.data.update()
+        obj.tetdeform_morph_bake.has_stats = False
+        return {'FINISHED'}
+
+
+def is_baked(obj, name):
+    prefix = bake_prefix(name)
+    modifier = obj.modifiers.get(prefix)
+    return bool(animation_io.owned_keys(obj, prefix)) or (modifier is not None
+                                                           and modifier.type == 'MESH_CACHE')
+
+
+class VIEW3D_PT_tetdeform_morph_bake(ui._Sidebar, Panel):
+    bl_label = "Bake Morph"
+    bl_parent_id = "VIEW3D_PT_tetdeform_morph"
+
+    def draw(self, context):
+        layout = self.layout
+        obj = context.active_object
+        name = obj.tetdeform_morph.name.strip()
+        keys = obj.data.shape_keys
+        if is_baked(obj, name) and any(not keys.key_blocks[key].mute
+                                       for key in animation_io.owned_keys(obj, name)):
+            layout.label(text="In-betweens on again (Morph ran): bake again or clear",
+                         icon='ERROR')
+        bake.draw_panel(layout, context, obj.tetdeform_morph_bake, (),
+                        "object.tetdeform_morph_bake", "object.tetdeform_morph_bake_clear")
+
+
+_classes = (TetDeformMorphBakeSettings, OBJECT_OT_tetdeform_morph_bake,
+            OBJECT_OT_tetdeform_morph_bake_clear, VIEW3D_PT_tetdeform_morph_bake)
+
+register, unregister = animation_io.registration(_classes, "tetdeform_morph_bake",
+                                                 TetDeformMorphBakeSettings)

@@ -1,0 +1,298 @@
+"""Bake Morph: a bar morphed from Basis to a Simple Deform twist, its slider keyed from 0 on
+frame 1 to 1 on the last frame (an eased Bezier), baked to keyed shape keys and to a PC2 point
+cache. Played frame by frame, the evaluated mesh is the morph solved (td.morph_sequence, here)
+at that frame's slider value, its tets (the baked surface and the solved interior) are flip-free
+and its volume is within 1% of the blend of the shapes' volumes; the driven in-betweens are
+muted while baked and Clear Morph Bake gives the driven morph back; rebaking replaces; a
+cancelled bake and the refused inputs change nothing; an unanimated slider bakes its value."""
+import os
+import sys
+import tempfile
+import time
+
+import bpy
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import support  # noqa: E402
+from support import addon, check, expect_error, operators, positions, scene  # noqa: E402
+
+animation_io, morph, morph_bake, shapes = (addon.animation_io, addon.morph, addon.morph_bake,
+                                           addon.shapes)
+NAME = morph.DEFAULT_NAME
+PREFIX = morph_bake.bake_prefix(NAME)
+FRAMES = list(range(1, 13))
+TMP = tempfile.mkdtemp(prefix="tetdeform_morph_bake_")
+# The bake and the reference solve the same samples, unless the bake adds some between (then
+# both converge to the same minimum from different starts): relative to the bar's length.
+TOLERANCE = 1e-5
+
+
+def morphed_bar():
+    """The bar (3 x 3 x 18 cubes, 1 x 1 x 6) with a 120 degree twist key, bound as a mesh."""
+    scene.clear_scene()
+    bpy.ops.mesh.tetdeform_bar_add(cells=(3, 3, 18), size=(1.0, 1.0, 6.0))
+    bar = bpy.context.active_object
+    scene.bind(bar, 'TETRAHEDRALIZE', quality=2.0, max_volume=0.002)
+    twist = scene.simple_deform_key(bar, 'TWIST', 120)
+    target = bar.tetdeform_morph.targets.add()
+    target.shape_key = twist
+    bar.tetdeform_morph.inbetweens = 3
+    scene.activate(bar)
+    bpy.context.scene.frame_start, bpy.context.scene.frame_end = FRAMES[0], FRAMES[-1]
+    return bar, twist
+
+
+def key_slider(bar):
+    """0 on the first frame, 1 on the last: Blender's default Bezier keys ease in and out."""
+    for frame, value in ((FRAMES[0], 0.0), (FRAMES[-1], 1.0)):
+        bar[NAME] = value
+        bar.keyframe_insert(f'["{NAME}"]', frame=frame)
+    curve = scene.fcurves(bar).find(f'["{NAME}"]')
+    values = np.array([curve.evaluate(f) for f in FRAMES])
+    check(values[1] < 0.5 / (len(FRAMES) - 1) and np.all(np.diff(values) > 0),
+          f"the slider eases in ({values[1]:.4f} on frame 2, linear would be "
+          f"{1 / (len(FRAMES) - 1):.4f})")
+    return values
+
+
+def state(bar):
+    """Everything a refused or cancelled bake must leave alone."""
+    keys = bar.data.shape_keys
+    curves = scene.fcurves(keys) if keys is not None else None
+    return ([(k.name, k.mute, k.value) for k in keys.key_blocks] if keys else [],
+            [(m.name, m.type, m.show_viewport) for m in bar.modifiers],
+            sorted(c.data_path for c in curves) if curves is not None else [],
+            positions(bar).tobytes())
+
+
+class Reference:
+    """The morph solved here at given slider values: the tet states of Basis and the twist
+    (mesh bind: td.compatible_state), td.morph_sequence at the sorted distinct values."""
+
+    def __init__(self, bar, twist):
+        object_mesh, _embedding, self.rest = operators.load_current_bind(bar)
+        self.frame = operators._solve_frame(bar)
+        self.mesh = self.frame.tet_mesh(object_mesh)
+        twisted, _ = shapes.tet_state(self.mesh, None, self.frame.points(positions(bar, twist)),
+                                      "the twist")
+        self.states = [self.mesh.vertices.copy(), twisted]
+        self.volumes = [tet_volume(self.mesh, s) for s in self.states]
+
+    def solve(self, values, before=()):
+        """Per value, the solved tet positions (solve frame), the sequence going through the
+        samples `before` too; every sample flip-free."""
+        distinct = np.unique(np.concatenate([values, before]))
+        sequence = addon.morph_sequence(self.mesh, self.states, distinct)
+        check(len(sequence.positions) == len(distinct)
+              and all(s["inverted"] == 0 for s in sequence.stats),
+              f"td.morph_sequence solved {len(distinct)} slider values, 0 inverted tets")
+        return [sequence.positions[i] for i in np.searchsorted(distinct, values)]
+
+    def object_points(self, tets):
+        return self.frame.object_points(tets[:len(self.rest)])
+
+
+def tet_volume(mesh, X):
+    a, b, c, d = (X[mesh.tets[:, k]] for k in range(4))
+    return float(np.einsum("ij,ij->i", b - a, np.cross(c - a, d - a)).sum() / 6)
+
+
+def plays(bar, reference, values, expected, what):
+    """Frame by frame: the evaluated mesh is the solve at the frame's value (a); the bound
+    tets with the baked surface and the solved interior have none inverted (b); their volume
+    is within 1% of the blend of the shapes' volumes (c)."""
+    length = np.ptp(reference.rest, axis=0).max()
+    count = len(reference.rest)
+    worst, worst_volume, min_det = 0.0, 0.0, np.inf
+    for frame, value, tets in zip(FRAMES, values, expected):
+        bpy.context.scene.frame_set(frame)
+        shown = animation_io.evaluated_positions(bpy.context, bar)
+        worst = max(worst, np.abs(shown - reference.object_points(tets)).max() / length)
+        baked = tets.copy()
+        baked[:count] = reference.frame.points(shown)
+        quality = addon.metrics(reference.mesh, baked)
+        assert quality["inverted"] == 0, (frame, quality)
+        min_det = min(min_det, quality["min_det"])
+        blend = (1 - value) * reference.volumes[0] + value * reference.volumes[1]
+        worst_volume = max(worst_volume, abs(tet_volume(reference.mesh, baked) / blend - 1))
+    check(worst < TOLERANCE, f"{what}: at each frame the mesh is the morph solved at the "
+                             f"slider's value (worst {worst:.2e} of the bar's length)")
+    check(min_det > 0, f"{what}: 0 inverted tets on every frame (min det J {min_det:.3f})")
+    check(worst_volume < 0.01, f"{what}: volume within {worst_volume:.3%} of the blend (< 1%)")
+    bpy.context.scene.frame_set(FRAMES[0])
+
+
+def driven(bar):
+    """The driven morph's evaluated mesh on each frame (the in-betweens crossfading)."""
+    shown = []
+    for frame in FRAMES:
+        bpy.context.scene.frame_set(frame)
+        shown.append(animation_io.evaluated_positions(bpy.context, bar))
+    bpy.context.scene.frame_set(FRAMES[0])
+    return shown
+
+
+def inbetweens_muted(bar):
+    blocks = bar.data.shape_keys.key_blocks
+    return [blocks[name].mute for name in animation_io.owned_keys(bar, NAME)]
+
+
+def bake_to_keys(bar, reference, values, expected):
+    print("morph bake: 12 frames to shape keys")
+    settings = bar.tetdeform_morph_bake
+    settings.output = 'KEYS'
+    scene.activate(bar)
+    started = time.perf_counter()
+    bpy.ops.object.tetdeform_morph_bake()
+    seconds = time.perf_counter() - started
+    names = animation_io.owned_keys(bar, PREFIX)
+    check(names == [f"{PREFIX} {f:04d}" for f in FRAMES], "one key per frame, in order")
+    check(all(inbetweens_muted(bar)), "the morph's driven in-betweens are muted")
+    check(settings.has_stats and settings.stat_frames == len(FRAMES)
+          and settings.stat_inverted == 0 and settings.stat_min_det > 0,
+          f"the panel's figures: {settings.stat_frames} frames, min det J "
+          f"{settings.stat_min_det:.3f}, 0 inverted")
+    print(f"  figures: {len(FRAMES)} frames in {seconds:.2f} s ({seconds / len(FRAMES):.3f} s a "
+          f"frame; solving {settings.stat_solve_seconds:.2f} s, writing "
+          f"{settings.stat_write_seconds:.2f} s, {settings.stat_iterations} Newton iterations; "
+          f"{reference.mesh.num_tets} tets)")
+    plays(bar, reference, values, expected, "keys")
+    check(np.array_equal(positions(bar), reference.rest), "the mesh is unchanged")
+
+
+def crossfade_shrinks(reference, values, shown):
+    """What the bake fixes: between in-betweens the driven morph is a linear crossfade."""
+    count = len(reference.rest)
+    worst = 0.0
+    for value, points, tets in zip(values, shown, reference.solve(values)):
+        crossfaded = tets.copy()
+        crossfaded[:count] = reference.frame.points(points)
+        blend = (1 - value) * reference.volumes[0] + value * reference.volumes[1]
+        worst = max(worst, 1 - tet_volume(reference.mesh, crossfaded) / blend)
+    print(f"  the driven crossfade loses up to {worst:.2%} of the volume on these frames")
+
+
+def rebake_replaces(bar, reference, values, expected):
+    print("morph bake: baking again replaces the keys and their F-curves")
+    keys = bar.data.shape_keys
+    before = len(keys.key_blocks)
+    bpy.ops.object.tetdeform_morph_bake()
+    check(len(keys.key_blocks) == before, f"still {before} keys")
+    paths = [c.data_path for c in scene.fcurves(keys)]
+    check(len(paths) == len(set(paths)) == len(FRAMES), "one F-curve per frame key")
+    plays(bar, reference, values, expected, "rebaked keys")
+
+
+def bake_to_point_cache(bar, reference, values, expected):
+    print("morph bake: to a PC2 point cache and a Mesh Cache modifier")
+    settings = bar.tetdeform_morph_bake
+    settings.output = 'POINT_CACHE'
+    settings.cache_file = os.path.join(TMP, "morph.pc2")
+    bpy.ops.object.tetdeform_morph_bake()
+    check(not animation_io.owned_keys(bar, PREFIX), "the frame keys were replaced")
+    modifier = bar.modifiers.get(PREFIX)
+    check(modifier is not None and modifier.type == 'MESH_CACHE', "a Mesh Cache modifier")
+    start, _rate, data = animation_io.read_pc2(settings.cache_file)
+    check(start == FRAMES[0] and data.shape == (len(FRAMES), len(reference.rest), 3),
+          f"the file holds {len(FRAMES)} frames from frame {start:g}")
+    check(all(inbetweens_muted(bar)), "the in-betweens stay muted")
+    plays(bar, reference, values, expected, "point cache")
+
+
+def cancelled(bar):
+    print("morph bake: Esc (a cancelled job) changes nothing")
+    bpy.context.scene.frame_set(4)
+    before = state(bar)
+    run = morph_bake.MorphBakeRun(bpy.context, bar)
+    job = run.next_job()
+    job.cancel()
+    run.abort()
+    check(state(bar) == before and bpy.context.scene.frame_current == 4,
+          "keys, mutes, F-curves, modifiers and the mesh as they were; the frame too")
+    bpy.context.scene.frame_set(FRAMES[0])
+
+
+def clear_restores(bar, shown):
+    print("morph bake: Clear Morph Bake removes the bake and gives the driven morph back")
+    bpy.ops.object.tetdeform_morph_bake_clear()
+    check(bar.modifiers.get(PREFIX) is None and not animation_io.owned_keys(bar, PREFIX),
+          "no frame keys, no Mesh Cache modifier")
+    check(not any(inbetweens_muted(bar)), "the in-betweens are on again")
+    worst = max(np.abs(a - b).max() for a, b in zip(driven(bar), shown))
+    check(worst < 1e-6, f"every frame shows the driven morph again (worst {worst:.1e})")
+
+
+def constant_slider(bar, reference):
+    print("morph bake: an unanimated slider bakes its value on every frame")
+    curves = scene.fcurves(bar)
+    curves.remove(curves.find(f'["{NAME}"]'))
+    bar[NAME] = 0.6
+    bar.tetdeform_morph_bake.output = 'KEYS'
+    bpy.ops.object.tetdeform_morph_bake()
+    values = np.full(len(FRAMES), 0.6)
+    # No step longer than the Morph's spacing (1 / (3 in-betweens + 1) = 0.25): from 0 on,
+    # evenly through 0.2 and 0.4.
+    stepped = reference.solve(values, before=[0.0, 0.2, 0.4])
+    plays(bar, reference, values, stepped, "constant slider")
+    # Unanchored, where an in-between sits (the gauge carried from sample to sample) depends on
+    # the samples before it: solved at once, 0.6 differs by a rigid motion alone.
+    direct = reference.solve(values[:1])[0]
+    moved = np.abs(direct - stepped[0]).max()
+    shape = np.abs(best_fit(direct, stepped[0]) - stepped[0]).max()
+    check(shape < 1e-6, f"solved at once, 0.6 differs by a rigid motion ({moved:.1e}; "
+                        f"{shape:.1e} after a best fit)")
+    bpy.ops.object.tetdeform_morph_bake_clear()
+
+
+def best_fit(P, Q):
+    """P moved rigidly onto Q (least squares, Kabsch)."""
+    p, q = P - P.mean(axis=0), Q - Q.mean(axis=0)
+    u, _s, vt = np.linalg.svd(p.T @ q)
+    flip = np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt))])
+    return p @ (u @ flip @ vt) + Q.mean(axis=0)
+
+
+def errors(bar):
+    print("morph bake: errors change nothing")
+    settings = bar.tetdeform_morph_bake
+    before = state(bar)
+    settings.use_scene_range = False
+    settings.frame_start, settings.frame_end = 10, 5
+    expect_error(bpy.ops.object.tetdeform_morph_bake, "empty")
+    settings.use_scene_range = True
+    settings.output, settings.cache_file = 'POINT_CACHE', ""
+    expect_error(bpy.ops.object.tetdeform_morph_bake, "save the file")
+    settings.output = 'KEYS'
+    bar.tetdeform_morph.name = "Another Morph"
+    expect_error(bpy.ops.object.tetdeform_morph_bake, "press morph first")
+    bar.tetdeform_morph.name = NAME
+    bpy.ops.object.tetdeform_unbind()
+    expect_error(bpy.ops.object.tetdeform_morph_bake, "not bound")
+    check(state(bar) == before, "nothing was written, muted or removed")
+
+
+def not_morphed():
+    print("morph bake: before Morph there is nothing to bake")
+    bar, _twist = morphed_bar()
+    before = state(bar)
+    expect_error(bpy.ops.object.tetdeform_morph_bake, "no morph")
+    check(state(bar) == before, "nothing changed")
+
+
+not_morphed()
+bar, twist = morphed_bar()
+bpy.ops.object.tetdeform_morph()
+values = key_slider(bar)
+reference = Reference(bar, twist)
+expected = reference.solve(values)
+shown = driven(bar)
+crossfade_shrinks(reference, values, shown)
+bake_to_keys(bar, reference, values, expected)
+rebake_replaces(bar, reference, values, expected)
+bake_to_point_cache(bar, reference, values, expected)
+cancelled(bar)
+clear_restores(bar, shown)
+constant_slider(bar, reference)
+errors(bar)
+print("test_morph_bake: all passed")
