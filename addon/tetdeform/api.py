@@ -897,7 +897,9 @@ def _split_options(options, names):
 
 
 def _untangle_options(own):
-    values = {"max_outer": 60, "max_inner": 400}
+    """The untangler's caps (native UntangleOptions' defaults unless given): it stops on its own
+    when every tet is positive or it stops improving; these only bound a run still improving."""
+    values = {"max_outer": 10000, "max_inner": 1000}
     for name, value in own.items():
         if not isinstance(value, (int, np.integer)) or value < 1:
             raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
@@ -957,9 +959,15 @@ def compatible_state(mesh, surface_targets, metric="lsd", **options):
     surface_targets (num_surface_vertices, 3), e.g. a shape key or another object with the same
     vertices and faces; the interior untangled from the rest positions (Garanzha et al. 2021)
     and then minimised under `metric` with the surface held, so parts may turn by any angle.
-    options: solver options (max_iterations, ...) and the untangler's max_outer, max_inner.
+    The untangler runs while it makes progress (fewer inverted tets, a larger min det J) and
+    stops when it stagnates. options: solver options (max_iterations, ...) and the untangler's
+    caps max_outer (eps updates) and max_inner (L-BFGS iterations per eps).
+
     Raises ValueError naming the tets and vertices that stay inverted when no flip-free interior
-    is found (e.g. the target surface intersects itself)."""
+    is found: tets with all four vertices on the surface that the target inverts (no interior
+    vertex can fix them: the mesh needs interior vertices there; the error's held_tets lists
+    them), or a target with no fill (e.g. a surface intersecting itself), saying why the
+    untangler stopped."""
     if not isinstance(mesh, TetMesh):
         raise ValueError(f"mesh must be a TetMesh, got {type(mesh).__name__}")
     n = mesh.num_surface_vertices
@@ -972,10 +980,13 @@ def compatible_state(mesh, surface_targets, metric="lsd", **options):
     r = _native.compatible_state(mesh._native, list(range(n)), targets, _barrier_metric(metric),
                                  native, untangle["max_outer"], untangle["max_inner"])
     if not r["ok"]:
-        raise ValueError(f"compatible_state: {r['message']}")
+        error = ValueError(f"compatible_state: {r['message']}")
+        error.held_tets = np.asarray(r["held_inverted"], dtype=np.int32)
+        raise error
     q = metrics(mesh, r["positions"], metric)
     stats = {"status": r["status"], "iterations": r["iterations"], "seconds": r["seconds"],
-             "inverted": q["inverted"], "min_det": q["min_det"], "message": r["message"]}
+             "inverted": q["inverted"], "min_det": q["min_det"], "message": r["message"],
+             "untangle_stop": r["untangle_stop"]}
     return CompatibleState(r["positions"], stats)
 
 

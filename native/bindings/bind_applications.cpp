@@ -109,11 +109,18 @@ void bindApplications(py::module_& m) {
           py::gil_scoped_release release;
           r = compatibleState(mesh, vertices, targets, o);
         }
-        return compatibleDict(std::move(r));
+        const std::string stop = untangleStopName(r.untangle_stop);
+        std::vector<int> held = std::move(r.held_inverted);
+        py::dict d = compatibleDict(std::move(r));
+        d["untangle_stop"] = stop;
+        d["held_inverted"] = std::move(held);
+        return d;
       },
       py::arg("mesh"), py::arg("vertices"), py::arg("targets"), py::arg("metric") = "lsd",
-      py::arg("options") = SolverOptions(), py::arg("max_outer") = 60, py::arg("max_inner") = 400,
-      "Mesh positions with vertices at targets (#n, 3) and the rest untangled, then minimised.");
+      py::arg("options") = SolverOptions(), py::arg("max_outer") = UntangleOptions().max_outer,
+      py::arg("max_inner") = UntangleOptions().max_inner,
+      "Mesh positions with vertices at targets (#n, 3) and the rest untangled, then minimised; "
+      "held_inverted: tets with all four vertices given and inverted at the targets.");
 
   m.def(
       "fit_cage",

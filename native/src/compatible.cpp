@@ -2,12 +2,19 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <limits>
 #include <stdexcept>
 
 namespace tetdeform {
 
 namespace {
+
+std::string shortNumber(double x) {
+  char s[32];
+  std::snprintf(s, sizeof s, "%.3g", x);
+  return s;
+}
 
 // "N tets stay inverted (first: tet t with vertices a b c d)".
 std::string invertedMessage(const TetMesh& mesh, const std::vector<int>& inverted) {
@@ -16,6 +23,29 @@ std::string invertedMessage(const TetMesh& mesh, const std::vector<int>& inverte
                   std::to_string(t) + " with vertices";
   for (int a = 0; a < 4; ++a) s += " " + std::to_string(mesh.tets()(t, a));
   return s + ")";
+}
+
+// Why the untangler found no flip-free placement, and what to do.
+std::string untangleFailure(const TetMesh& mesh, const UntangleResult& u,
+                            const UntangleOptions& opt) {
+  if (u.stop == UntangleStop::HeldInverted)
+    return invertedMessage(mesh, u.held_inverted) +
+           ": all four vertices of each are on the surface, held where the target puts them, "
+           "and there the tet is inverted or flat; only interior vertices move, so these tets "
+           "have no flip-free fill: the mesh needs interior vertices there (tetrahedralize with "
+           "interior_vertices on, the default, or a smaller volume bound)";
+  std::string why;
+  if (u.stop == UntangleStop::Stagnated)
+    why = "the untangler stagnated (no fewer inverted tets and no larger min det J in " +
+          std::to_string(opt.patience) + " eps updates)";
+  else if (u.stop == UntangleStop::OuterLimit)
+    why = "the untangler reached max_outer (" + std::to_string(opt.max_outer) +
+          " eps updates) while still improving: raise max_outer";
+  else
+    why = "the untangler reached its time limit (" + shortNumber(opt.max_seconds) +
+          " s) while still improving";
+  return invertedMessage(mesh, u.inverted) + " after " + std::to_string(u.outer) +
+         " eps updates (min det J " + shortNumber(u.min_det) + "); " + why;
 }
 
 }  // namespace
@@ -43,9 +73,12 @@ CompatibleResult compatibleState(const TetMesh& mesh, const std::vector<int>& ve
   r.iterations = u.iterations;
   r.min_det = u.min_det;
   r.inverted = u.inverted;
+  r.untangle_stop = u.stop;
+  r.held_inverted = u.held_inverted;
   if (!u.ok) {
-    r.message = "no flip-free interior found for the target: " + invertedMessage(mesh, u.inverted) +
-                "; does the target surface intersect itself there?";
+    r.message = "no flip-free interior found for the target: " + untangleFailure(mesh, u, opt.untangle);
+    if (u.stop == UntangleStop::Stagnated)
+      r.message += "; does the target surface intersect itself there?";
   } else {
     Constraints c;
     c.addAnchors(vertices, u.positions);
@@ -89,7 +122,8 @@ CompatibleResult fitCage(const TetMesh& cage, const std::vector<MeshPoint>& poin
   r.iterations = u.iterations;
   r.min_det = u.min_det;
   r.inverted = u.inverted;
-  if (!u.ok) r.message = "no flip-free cage fit found: " + invertedMessage(cage, u.inverted);
+  r.untangle_stop = u.stop;
+  if (!u.ok) r.message = "no flip-free cage fit found: " + untangleFailure(cage, u, uo);
   r.residual.resize(points.size(), 3);
   for (size_t p = 0; p < points.size(); ++p) {
     r.residual.row(p) = targets.row(p) - points[p].position(u.positions).transpose();

@@ -101,8 +101,12 @@ double minDeterminant(const TetMesh& mesh, const Points& X, std::vector<int>* be
 using Vec = Eigen::VectorXd;
 Eigen::Map<Vec> flat(Points& X) { return Eigen::Map<Vec>(X.data(), X.size()); }
 
-// L-BFGS (two-loop recursion, Armijo backtracking) on problem.energy at fixed eps.
-int minimise(const UntangleProblem& problem, Points& X, double eps, const UntangleOptions& opt) {
+using Clock = std::chrono::steady_clock;
+
+// L-BFGS (two-loop recursion, Armijo backtracking) on problem.energy at fixed eps, until it
+// converges, max_inner iterations or the deadline.
+int minimise(const UntangleProblem& problem, Points& X, double eps, const UntangleOptions& opt,
+             Clock::time_point deadline) {
   Points G, Gn, Xn;
   double E = problem.energy(X, eps, &G);
   const double g0 = std::max(flat(G).norm(), 1e-300);
@@ -110,7 +114,7 @@ int minimise(const UntangleProblem& problem, Points& X, double eps, const Untang
   const Vec3 extent = problem.mesh->rest().colwise().maxCoeff() -
                       problem.mesh->rest().colwise().minCoeff();
   int it = 0;
-  for (; it < opt.max_inner; ++it) {
+  for (; it < opt.max_inner && Clock::now() < deadline; ++it) {
     Vec q = flat(G);
     std::vector<double> alpha(memory.size());
     for (int i = static_cast<int>(memory.size()) - 1; i >= 0; --i) {
@@ -158,11 +162,45 @@ int minimise(const UntangleProblem& problem, Points& X, double eps, const Untang
   return it;
 }
 
+// Tets whose four vertices are all fixed and which are inverted or flat in X: the free vertices
+// cannot change them.
+std::vector<int> heldInverted(const UntangleProblem& problem, const Points& X, double threshold) {
+  const TetMesh& mesh = *problem.mesh;
+  std::vector<int> held;
+  for (int t = 0; t < mesh.numTets(); ++t) {
+    bool all_fixed = true;
+    for (int a = 0; a < 4; ++a) all_fixed = all_fixed && problem.fixed[mesh.tets()(t, a)];
+    if (all_fixed && (edgeMatrix(X, mesh.tets(), t) * mesh.restInverse(t)).determinant() <= threshold)
+      held.push_back(t);
+  }
+  return held;
+}
+
 }  // namespace
+
+const char* untangleStopName(UntangleStop stop) {
+  switch (stop) {
+    case UntangleStop::Positive:
+      return "positive";
+    case UntangleStop::Converged:
+      return "converged";
+    case UntangleStop::Stagnated:
+      return "stagnated";
+    case UntangleStop::HeldInverted:
+      return "held tets inverted";
+    case UntangleStop::OuterLimit:
+      return "eps update limit";
+    case UntangleStop::TimeLimit:
+      return "time limit";
+  }
+  return "unknown";
+}
 
 UntangleResult untangle(const UntangleProblem& problem, const Points& start,
                         const UntangleOptions& opt) {
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = Clock::now();
+  const auto deadline = t0 + std::chrono::duration_cast<Clock::duration>(
+                                 std::chrono::duration<double>(opt.max_seconds));
   const TetMesh& mesh = *problem.mesh;
   if (start.rows() != mesh.numVertices() || !start.allFinite())
     throw std::invalid_argument("untangle: the start must be #V by 3 finite positions");
@@ -170,33 +208,67 @@ UntangleResult untangle(const UntangleProblem& problem, const Points& start,
     throw std::invalid_argument("untangle: need one fixed flag per vertex");
   if (static_cast<Eigen::Index>(problem.points.size()) != problem.targets.rows())
     throw std::invalid_argument("untangle: one target per data point");
+  if (opt.max_outer < 1 || opt.max_inner < 1 || opt.patience < 1 || !(opt.max_seconds > 0))
+    throw std::invalid_argument("untangle: max_outer, max_inner, patience and max_seconds must "
+                                "be positive");
   regularizedEnergy(problem.metric, Mat3::Identity(), 1.0);  // rejects a metric without barrier
 
   UntangleResult r;
   r.positions = start;
-  // Garanzha et al.'s schedule: eps follows the smallest chi, shrinking as the energy stalls.
-  double D = minDeterminant(mesh, r.positions, nullptr, 0.0);
-  double eps = D > opt.min_det ? 1e-3 * D : std::max(1.0, -2.0 * D);
-  double E_prev = problem.energy(r.positions, eps);
-  for (r.outer = 0; r.outer < opt.max_outer; ++r.outer) {
-    if (opt.stop_when_positive && D > opt.min_det && problem.points.empty()) break;
-    r.iterations += minimise(problem, r.positions, eps, opt);
-    const double E = problem.energy(r.positions, eps);
-    D = minDeterminant(mesh, r.positions, nullptr, 0.0);
-    const double sigma = std::max(1.0 - E / E_prev, 0.1);
-    const double mu = (1.0 - sigma) * regularizedDeterminant(D, eps);
-    const bool stalled = std::abs(E_prev - E) <= 1e-6 * std::abs(E);
-    eps = D < mu ? 2.0 * std::sqrt(mu * (mu - D)) : 1e-3 * std::max(D, 1e-12);
-    if (D > opt.min_det && (stalled || opt.stop_when_positive)) {
-      ++r.outer;
-      break;
+  r.held_inverted = heldInverted(problem, start, opt.min_det);
+  std::vector<int> below;
+  double D = minDeterminant(mesh, r.positions, &below, opt.min_det);
+  if (!r.held_inverted.empty()) {
+    r.stop = UntangleStop::HeldInverted;
+  } else {
+    // Garanzha et al.'s schedule: eps follows the smallest chi, shrinking as the energy stalls.
+    double eps = D > opt.min_det ? 1e-3 * D : std::max(1.0, -2.0 * D);
+    double E_prev = problem.energy(r.positions, eps);
+    // Progress while tets are inverted: fewer of them, or the smallest det J up by 0.1%. The
+    // eps schedule can need hundreds of updates to lift a deep fold (a part twisted by a full
+    // turn), each cheap, so a fixed small count gives up on targets that do have a fill.
+    size_t fewest = below.size();
+    double best_D = D;
+    int idle = 0;
+    for (r.outer = 0;; ++r.outer) {
+      if (opt.stop_when_positive && D > opt.min_det && problem.points.empty()) {
+        r.stop = UntangleStop::Positive;
+        break;
+      }
+      if (idle >= opt.patience) {
+        r.stop = UntangleStop::Stagnated;
+        break;
+      }
+      if (r.outer >= opt.max_outer || Clock::now() >= deadline) {
+        r.stop = r.outer >= opt.max_outer ? UntangleStop::OuterLimit : UntangleStop::TimeLimit;
+        break;
+      }
+      r.iterations += minimise(problem, r.positions, eps, opt, deadline);
+      const double E = problem.energy(r.positions, eps);
+      below.clear();
+      D = minDeterminant(mesh, r.positions, &below, opt.min_det);
+      const double sigma = std::max(1.0 - E / E_prev, 0.1);
+      const double mu = (1.0 - sigma) * regularizedDeterminant(D, eps);
+      const bool stalled = std::abs(E_prev - E) <= 1e-6 * std::abs(E);
+      eps = D < mu ? 2.0 * std::sqrt(mu * (mu - D)) : 1e-3 * std::max(D, 1e-12);
+      if (D > opt.min_det && (stalled || opt.stop_when_positive)) {
+        ++r.outer;
+        r.stop = opt.stop_when_positive ? UntangleStop::Positive : UntangleStop::Converged;
+        break;
+      }
+      // Once positive (a fit run to convergence), progress is the energy still decreasing.
+      const bool progress =
+          D > opt.min_det || below.size() < fewest || D > best_D + 1e-3 * std::abs(best_D);
+      idle = progress ? 0 : idle + 1;
+      fewest = std::min(fewest, below.size());
+      best_D = std::max(best_D, D);
+      E_prev = problem.energy(r.positions, eps);
     }
-    E_prev = problem.energy(r.positions, eps);
+    r.eps = eps;
   }
   r.min_det = minDeterminant(mesh, r.positions, &r.inverted, opt.min_det);
   r.ok = r.inverted.empty();
-  r.eps = eps;
-  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   return r;
 }
 

@@ -102,19 +102,55 @@ TEST(Untangle, MeshBindToATwist360IsFlipFreeWithTheSurfaceExact) {
               r.seconds, r.min_det);
 }
 
-TEST(Untangle, MirroredTargetHasNoFlipFreeInteriorAndSaysWhere) {
-  // A mirror image turns every tet inside out: no interior placement can fix it.
+TEST(Untangle, HeldTetsInvertedInTheTargetAreRefusedUpFrontAndNamed) {
+  // A mirror image turns every tet inside out; the 2 x 2 x 4 bar has tets with all four
+  // vertices on the surface, which no interior placement changes: refused before untangling.
   const TetMesh bar = makeBar(2, 2, 4, 1.0, 1.0, 2.0, 6);
   const std::vector<int> surface = boxSurfaceVertices(bar);
   Points targets = surfaceTargets(bar, surface);
   targets.col(0) = -targets.col(0);
-  CompatibleOptions opt;
-  opt.untangle.max_outer = 10;
-  const CompatibleResult r = compatibleState(bar, surface, targets, opt);
+  const CompatibleResult r = compatibleState(bar, surface, targets);
   EXPECT_FALSE(r.ok);
-  EXPECT_FALSE(r.inverted.empty());
+  EXPECT_EQ(r.untangle_stop, UntangleStop::HeldInverted);
+  ASSERT_FALSE(r.held_inverted.empty());
+  std::vector<char> on_surface(bar.numVertices(), 0);
+  for (int v : surface) on_surface[v] = 1;
+  for (int t : r.held_inverted)
+    for (int a = 0; a < 4; ++a) EXPECT_TRUE(on_surface[bar.tets()(t, a)]) << "tet " << t;
+  const int t = r.held_inverted.front();
+  const std::string named = "tet " + std::to_string(t) + " with vertices " +
+                            std::to_string(bar.tets()(t, 0)) + " " +
+                            std::to_string(bar.tets()(t, 1));
+  EXPECT_NE(r.message.find(named), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("all four vertices of each are on the surface"), std::string::npos)
+      << r.message;
+  EXPECT_NE(r.message.find("interior vertices"), std::string::npos) << r.message;
+  EXPECT_EQ(r.iterations, 0);  // nothing tried
+}
+
+TEST(Untangle, StopsOnStagnationWhenNoFillExistsAndSaysSo) {
+  // A cube filled by 12 tets around one free centre vertex, its corners mirrored: every tet
+  // can move, but no centre position is inside all 12 inverted faces. The untangler must stop
+  // because it stopped improving, long before its caps.
+  Points V(9, 3);
+  for (int c = 0; c < 8; ++c) V.row(c) << (c & 1), ((c >> 1) & 1), ((c >> 2) & 1);
+  V.row(8) << 0.5, 0.5, 0.5;
+  const int faces[12][3] = {{0, 2, 3}, {0, 3, 1}, {4, 5, 7}, {4, 7, 6}, {0, 1, 5}, {0, 5, 4},
+                            {2, 6, 7}, {2, 7, 3}, {0, 4, 6}, {0, 6, 2}, {1, 3, 7}, {1, 7, 5}};
+  Tets T(12, 4);
+  for (int f = 0; f < 12; ++f) T.row(f) << faces[f][0], faces[f][1], faces[f][2], 8;
+  const TetMesh cube(V, T);  // orients each tet positively
+  std::vector<int> corners = {0, 1, 2, 3, 4, 5, 6, 7};
+  Points targets = V.topRows(8);
+  targets.col(0) = -targets.col(0);
+  const CompatibleResult r = compatibleState(cube, corners, targets);
+  EXPECT_FALSE(r.ok);
+  EXPECT_TRUE(r.held_inverted.empty());
+  EXPECT_EQ(r.untangle_stop, UntangleStop::Stagnated);
+  EXPECT_NE(r.message.find("stagnated"), std::string::npos) << r.message;
   EXPECT_NE(r.message.find("stay inverted"), std::string::npos) << r.message;
-  EXPECT_NE(r.message.find("tet "), std::string::npos);
+  EXPECT_LT(r.seconds, 1.0);
+  std::printf("mirrored cube: %s (%.3f s)\n", r.message.c_str(), r.seconds);
 }
 
 TEST(Untangle, CageFitIsFlipFreeWithASmallResidual) {

@@ -30,6 +30,10 @@ struct CompatibleResult {
   double seconds = 0.0;
   double min_det = 0.0;
   std::vector<int> inverted;  // tets with det J <= 0 (the untangler's min_det) at the end
+  UntangleStop untangle_stop = UntangleStop::Positive;  // why the untangler stopped
+  // Mesh bind: tets with all four vertices given (the surface) and inverted or flat at the
+  // targets; when any, nothing is tried (only more interior vertices can help).
+  std::vector<int> held_inverted;
   Points residual;            // cage bind: #P by 3 targets minus fitted points
   double max_residual = 0.0;  // cage bind: the largest residual distance
 };

@@ -39,26 +39,49 @@ struct UntangleProblem {
   double energy(const Points& X, double eps, Points* G = nullptr) const;
 };
 
+// The outer loop runs while it makes progress (fewer inverted tets or a larger min det J within
+// `patience` eps updates) and stops on stagnation; the counts and the time are safety caps only.
 struct UntangleOptions {
-  int max_outer = 60;        // eps updates
-  int max_inner = 400;       // L-BFGS iterations per eps
+  int max_outer = 10000;     // cap on eps updates
+  int max_inner = 1000;      // cap on L-BFGS iterations per eps (each stops when it converges)
+  double max_seconds = 60.0;  // cap on the whole run
+  int patience = 40;         // eps updates in a row without progress before giving up
   int history = 10;          // L-BFGS memory
   bool stop_when_positive = true;  // stop as soon as every tet is positive (else converge)
   double min_det = 1e-8;     // "positive": det J above this
 };
 
+// Why untangle() stopped.
+enum class UntangleStop {
+  Positive,      // every tet positive (stop_when_positive)
+  Converged,     // every tet positive and the energy no longer decreases
+  Stagnated,     // `patience` eps updates without fewer inverted tets or a larger min det J
+  HeldInverted,  // tets whose four vertices are all fixed are inverted or flat: not tried
+  OuterLimit,    // max_outer reached while still making progress
+  TimeLimit,     // max_seconds reached while still making progress
+};
+
+// "positive", "converged", "stagnated", "held tets inverted", "eps update limit", "time limit".
+const char* untangleStopName(UntangleStop stop);
+
 struct UntangleResult {
   Points positions;  // #V by 3
   bool ok = false;   // every tet has det J > min_det
+  UntangleStop stop = UntangleStop::Positive;
   int iterations = 0;  // L-BFGS iterations in all
   int outer = 0;       // eps values tried
   double min_det = 0.0;
   double eps = 0.0;
   std::vector<int> inverted;  // tets with det J <= min_det at the end
+  // Tets whose four vertices are all fixed and which are inverted or flat at the start: no
+  // placement of the free vertices changes them (stop HeldInverted).
+  std::vector<int> held_inverted;
   double seconds = 0.0;
 };
 
-// Minimises problem from start (#V by 3) with decreasing eps until every tet is positive.
+// Minimises problem from start (#V by 3) with decreasing eps until every tet is positive, the
+// run stagnates or a cap is reached; refuses up front (stop HeldInverted, start returned) when
+// tets with only fixed vertices are inverted or flat.
 UntangleResult untangle(const UntangleProblem& problem, const Points& start,
                         const UntangleOptions& options = {});
 
