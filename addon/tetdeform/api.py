@@ -870,13 +870,21 @@ class CompatibleState:
 
 
 class MorphResult:
-    """positions: one (#V, 3) array per sample reached; stats: one dict per sample (status,
-    iterations, seconds, inverted, min_det, volume, energy); status and message of the whole
-    sequence ("converged" when every sample was reached); total_seconds."""
+    """samples: the sample value of each position (ascending: those asked for and, with a
+    crossfade tolerance, the states between them and the samples inserted); positions: one
+    (#V, 3) array per sample reached; stats: one dict per sample (status, iterations, seconds,
+    inverted, min_det, volume, energy); crossfade: the worst figures over the gaps between
+    neighbouring samples, their linear crossfade at the middle against the blend solved there
+    (tet: largest relative tet volume error, volume: relative whole-volume error, inverted:
+    tets the crossfade inverts, checks: middles solved, met: every gap within the tolerance),
+    None without a tolerance; status and message of the whole sequence ("converged" when every
+    sample was reached); total_seconds."""
 
-    def __init__(self, positions, stats, status, message, total_seconds):
+    def __init__(self, samples, positions, stats, crossfade, status, message, total_seconds):
+        self.samples = samples
         self.positions = positions
         self.stats = stats
+        self.crossfade = crossfade
         self.status = status
         self.message = message
         self.total_seconds = total_seconds
@@ -1020,18 +1028,20 @@ def fit_cage(cage, embedding, targets, metric="lsd", data_weight=1e4, **options)
 
 
 def interpolate(mesh, states, weights, start=None, anchors=None, metric="lsd", cancel=None,
-                **options):
+                volume_stiffness=0.0, **options):
     """One K-way blend of flip-free states (a list of K (#V, 3) arrays over mesh's tets) with
     weights (K,) >= 0: minimises sum_k w_k E_k (Eq. 6 for K = 2) from start (default: the state
     of largest weight). Anchors go to the blend of their positions in the states; without
-    anchors the result is aligned rigidly to the blend sum_k w_k M_k. Returns a DeformResult."""
+    anchors the result is aligned rigidly to the blend sum_k w_k M_k. volume_stiffness adds
+    kappa (log det J)^2 to every term (lsd and imr only). Returns a DeformResult."""
     states = _states(mesh, states)
     w = np.asarray(weights, dtype=np.float64).ravel()
     if w.shape != (len(states),) or not np.isfinite(w).all() or (w < 0).any() or w.sum() <= 0:
         raise ValueError(f"weights must be {len(states)} finite values >= 0, not all zero")
     X0 = states[int(np.argmax(w))] if start is None else _points(start, "start", mesh.num_vertices)
     idx = _anchors(mesh, anchors, states)
-    r = _native.interpolate(mesh._native, states, w.tolist(), X0, idx.tolist(), _metric(metric),
+    kappa = _volume_stiffness(volume_stiffness, _metric(metric))
+    r = _native.interpolate(mesh._native, states, w.tolist(), X0, idx.tolist(), metric, kappa,
                             _solver_options(options), cancel)
     if r["status"] == "invalid_input":
         raise ValueError(r["message"])
@@ -1045,13 +1055,21 @@ def interpolate(mesh, states, weights, start=None, anchors=None, metric="lsd", c
 
 
 def morph_sequence(mesh, states, samples, anchors=None, progress=None, cancel=None,
-                   metric="lsd", predictor=True, **options):
+                   metric="lsd", predictor=True, volume_stiffness=0.0, crossfade_tolerance=0.0,
+                   max_samples=1025, **options):
     """The morph through a chain of flip-free states M_0..M_{K-1} (a list of (#V, 3) arrays over
     mesh's tets) at sorted samples in [0, K-1]: sample s in segment i = floor(s) blends states i
     and i+1 with t = s - i (Eq. 6); integer samples are the states exactly. Each sample starts
-    from the one before (predicted by extrapolation, cut at the flip bound). progress(i, n)
-    after each sample may return False to stop. A sample that cannot be reached flip-free ends
-    the sequence with a status naming it; the samples before it are kept. Returns MorphResult."""
+    from the one before (predicted by extrapolation, cut at the flip bound). Without anchors
+    each sample is placed by the least rigid motion from the one before, plus its share of the
+    rigid motion that meets the next state. With crossfade_tolerance > 0 (e.g. 0.01) the states
+    between the first and last sample become samples too, and every gap whose linear crossfade
+    (what shape keys play) misses the blend solved at its middle by more than the tolerance
+    (an inverted tet, a tet's or the whole volume) gets that blend as a new sample, worst
+    first, up to max_samples samples in all (result.crossfade says what was met).
+    progress(i, n) after each solve may return False to stop. A sample that cannot be reached
+    flip-free ends the sequence with a status naming it; the samples before it are kept.
+    Returns MorphResult."""
     states = _states(mesh, states)
     if len(states) < 2:
         raise ValueError("a morph needs at least two states")
@@ -1064,11 +1082,21 @@ def morph_sequence(mesh, states, samples, anchors=None, progress=None, cancel=No
         raise ValueError(f"samples must be strictly increasing (sample "
                          f"{int(np.argmax(np.diff(s) <= 0)) + 1})")
     idx = _anchors(mesh, anchors, states)
-    r = _native.morph_sequence(mesh._native, states, s.tolist(), idx.tolist(), _metric(metric),
-                               _solver_options(options), bool(predictor), progress, cancel)
+    kappa = _volume_stiffness(volume_stiffness, _metric(metric))
+    tolerance = float(crossfade_tolerance)
+    if not (np.isfinite(tolerance) and tolerance >= 0):
+        raise ValueError(f"crossfade_tolerance must be a finite number >= 0, got "
+                         f"{crossfade_tolerance!r}")
+    if not isinstance(max_samples, (int, np.integer)) or max_samples < 2:
+        raise ValueError(f"max_samples must be an integer >= 2, got {max_samples!r}")
+    r = _native.morph_sequence(mesh._native, states, s.tolist(), idx.tolist(), metric, kappa,
+                               _solver_options(options), bool(predictor), tolerance,
+                               int(max_samples), progress, cancel)
     positions = [sample["positions"] for sample in r["samples"]]
     stats = [_sample_stats(mesh, X, sample, metric) for X, sample in zip(positions, r["samples"])]
-    return MorphResult(positions, stats, r["status"], r["message"], r["total_seconds"])
+    crossfade = r["crossfade"] if tolerance > 0 else None
+    return MorphResult(np.asarray(r["values"]), positions, stats, crossfade, r["status"],
+                       r["message"], r["total_seconds"])
 
 
 # --- applications: deformation transfer (Sec. 5.3, Eq. 7) ---------------------------------

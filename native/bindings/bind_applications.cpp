@@ -10,10 +10,12 @@ namespace tetdeform::python {
 
 namespace {
 
-InterpolationOptions interpolationOptions(const std::string& metric, const SolverOptions& solver,
-                                          bool predictor, CancelToken* cancel) {
+InterpolationOptions interpolationOptions(const std::string& metric, double volume_stiffness,
+                                          const SolverOptions& solver, bool predictor,
+                                          CancelToken* cancel) {
   InterpolationOptions o;
   o.metric = metricFromName(metric);
+  o.volume_stiffness = volume_stiffness;
   o.solver = solver;
   o.solver.cancel = cancel ? &cancel->flag : nullptr;
   o.predictor = predictor;
@@ -53,8 +55,10 @@ void bindApplications(py::module_& m) {
       "interpolate",
       [](const TetMesh& mesh, const std::vector<Points>& states,
          const std::vector<double>& weights, const Points& start, const std::vector<int>& anchors,
-         const std::string& metric, SolverOptions options, CancelToken* cancel) {
-        const InterpolationOptions o = interpolationOptions(metric, options, true, cancel);
+         const std::string& metric, double volume_stiffness, SolverOptions options,
+         CancelToken* cancel) {
+        const InterpolationOptions o =
+            interpolationOptions(metric, volume_stiffness, options, true, cancel);
         SolveResult r;
         {
           py::gil_scoped_release release;
@@ -63,8 +67,8 @@ void bindApplications(py::module_& m) {
         return resultDict(std::move(r));
       },
       py::arg("mesh"), py::arg("states"), py::arg("weights"), py::arg("start"),
-      py::arg("anchors"), py::arg("metric") = "lsd", py::arg("options") = SolverOptions(),
-      py::arg("cancel") = nullptr,
+      py::arg("anchors"), py::arg("metric") = "lsd", py::arg("volume_stiffness") = 0.0,
+      py::arg("options") = SolverOptions(), py::arg("cancel") = nullptr,
       "One K-way blend of the states (each #V by 3) with weights, from start; anchors held at "
       "the blend of their positions (none: rigid motion aligned to the blend).");
 
@@ -72,9 +76,13 @@ void bindApplications(py::module_& m) {
       "morph_sequence",
       [](const TetMesh& mesh, const std::vector<Points>& states,
          const std::vector<double>& samples, const std::vector<int>& anchors,
-         const std::string& metric, SolverOptions options, bool predictor, py::object progress,
+         const std::string& metric, double volume_stiffness, SolverOptions options,
+         bool predictor, double crossfade_tolerance, int max_samples, py::object progress,
          CancelToken* cancel) {
-        const InterpolationOptions o = interpolationOptions(metric, options, predictor, cancel);
+        InterpolationOptions o =
+            interpolationOptions(metric, volume_stiffness, options, predictor, cancel);
+        o.crossfade_tolerance = crossfade_tolerance;
+        o.max_samples = max_samples;
         ProgressBridge bridge(progress);
         std::function<bool(int, int)> report;
         if (!progress.is_none()) report = [&bridge](int i, int n) { return bridge(i, n); };
@@ -85,19 +93,34 @@ void bindApplications(py::module_& m) {
         }
         bridge.rethrow();
         py::list per_sample;
-        for (SolveResult& s : r.samples) per_sample.append(resultDict(std::move(s)));
+        for (size_t i = 0; i < r.samples.size(); ++i) {
+          py::dict sample = resultDict(std::move(r.samples[i]));
+          sample["positions"] = std::move(r.positions[i]);
+          per_sample.append(sample);
+        }
+        py::dict crossfade;
+        crossfade["tet"] = r.crossfade.tet;
+        crossfade["volume"] = r.crossfade.volume;
+        crossfade["inverted"] = r.crossfade.inverted;
+        crossfade["checks"] = r.checks;
+        crossfade["met"] = r.crossfade_met;
         py::dict d;
         d["samples"] = per_sample;
+        d["values"] = r.values;
+        d["crossfade"] = crossfade;
         d["status"] = statusName(r.status);
         d["message"] = r.message;
         d["total_seconds"] = r.total_seconds;
         return d;
       },
       py::arg("mesh"), py::arg("states"), py::arg("samples"), py::arg("anchors"),
-      py::arg("metric") = "lsd", py::arg("options") = SolverOptions(),
-      py::arg("predictor") = true, py::arg("progress") = py::none(), py::arg("cancel") = nullptr,
-      "The chain morph through the states at sorted samples in [0, K-1]; progress(i, n) after "
-      "each sample may return False to stop. Returns per-sample result dicts.");
+      py::arg("metric") = "lsd", py::arg("volume_stiffness") = 0.0,
+      py::arg("options") = SolverOptions(), py::arg("predictor") = true,
+      py::arg("crossfade_tolerance") = 0.0, py::arg("max_samples") = 1025,
+      py::arg("progress") = py::none(), py::arg("cancel") = nullptr,
+      "The chain morph through the states at sorted samples in [0, K-1], gaps refined to the "
+      "crossfade tolerance (0: none); progress(i, n) after each solve may return False to stop. "
+      "Returns per-sample result dicts, the sample values and the crossfade figures.");
 
   m.def(
       "compatible_state",

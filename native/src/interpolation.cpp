@@ -1,8 +1,11 @@
 #include "tetdeform/interpolation.h"
 
 #include <Eigen/SVD>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
+#include <optional>
 #include <stdexcept>
 
 #include "tetdeform/constraints.h"
@@ -81,7 +84,7 @@ SolveResult solveBlend(const TetMesh& mesh, std::vector<Term> terms,
                        const std::vector<Points>& states, const std::vector<double>& weights,
                        const std::vector<int>& anchors, const Points& start,
                        const InterpolationOptions& opt, bool align) {
-  const Objective objective(mesh, std::move(terms), opt.metric);
+  const Objective objective(mesh, std::move(terms), opt.metric, opt.volume_stiffness);
   Constraints c;
   if (anchors.empty()) {
     c.addCoordinatePins(rigidPins(start));
@@ -227,6 +230,261 @@ SolveResult interpolate(const TetMesh& mesh, const std::vector<Points>& states,
   return solveBlend(mesh, std::move(terms), states, weights, anchors, start, options, true);
 }
 
+bool CrossfadeError::within(double tolerance) const {
+  return inverted == 0 && tet <= tolerance && volume <= tolerance;
+}
+
+CrossfadeError crossfadeError(const TetMesh& mesh, const Points& C, const Points& X) {
+  CrossfadeError e;
+  double vc = 0.0, vx = 0.0;
+  for (int t = 0; t < mesh.numTets(); ++t) {
+    const double c = edgeMatrix(C, mesh.tets(), t).determinant();
+    const double x = edgeMatrix(X, mesh.tets(), t).determinant();
+    // Flat relative to the solved tet (rounding is not a volume).
+    if (!(c > 1e-12 * x)) ++e.inverted;
+    e.tet = std::max(e.tet, std::abs(c - x) / x);
+    vc += c;
+    vx += x;
+  }
+  e.volume = std::abs(vc - vx) / vx;
+  return e;
+}
+
+namespace {
+
+// One sample of a morph: its value s, positions and the solve that made them.
+struct Sample {
+  double s;
+  Points X;
+  SolveResult result;
+};
+
+// The chain morph's work: continuation through each segment (placed by least rigid motion and
+// closed onto the segment's end state), then the crossfade refinement of the gaps.
+class Morph {
+ public:
+  Morph(const TetMesh& mesh, const std::vector<Points>& states, const std::vector<int>& anchors,
+        const InterpolationOptions& opt, const std::function<bool(int, int)>& progress)
+      : mesh_(mesh), states_(states), anchors_(anchors), opt_(opt), progress_(progress),
+        weights_(vertexVolumes(mesh)) {
+    for (size_t k = 0; k < states.size(); ++k) per_state_.push_back(stateTerms(mesh, states[k], k));
+  }
+
+  // Solves the requested samples (sorted, checked) and refines; fills out.
+  void run(const std::vector<double>& samples, MorphResult& out) {
+    std::vector<double> wanted = samples;
+    if (opt_.crossfade_tolerance > 0.0)  // gaps then never span a state
+      for (double k = std::ceil(samples.front()); k <= samples.back(); k += 1.0) wanted.push_back(k);
+    std::sort(wanted.begin(), wanted.end());
+    wanted.erase(std::unique(wanted.begin(), wanted.end()), wanted.end());
+    estimate_ = static_cast<int>(wanted.size());
+    for (size_t i = 0; i < wanted.size() && ok();) {
+      const int segment = segmentOf(wanted[i]);
+      size_t j = i;
+      while (j < wanted.size() && segmentOf(wanted[j]) == segment && !isState(wanted[j])) ++j;
+      if (j == i) {  // a state itself, exactly
+        const int k = static_cast<int>(wanted[i]);
+        SolveResult r;
+        r.positions = states_[k];
+        r.status = Status::Converged;
+        r.reach_iterations = 1;
+        out_.push_back({wanted[i], states_[k], std::move(r)});
+        ++i;
+        advance();
+        continue;
+      }
+      continueSegment(segment, std::vector<double>(wanted.begin() + i, wanted.begin() + j));
+      i = j;
+    }
+    if (ok() && opt_.crossfade_tolerance > 0.0) refine(out);
+    for (Sample& sample : out_) {
+      out.values.push_back(sample.s);
+      out.positions.push_back(std::move(sample.X));
+      sample.result.positions.resize(0, 3);  // before placement: positions has the samples
+      out.samples.push_back(std::move(sample.result));
+    }
+    out.status = status_;
+    out.message = message_;
+  }
+
+ private:
+  int segmentOf(double s) const {
+    return std::min(static_cast<int>(std::floor(s)), static_cast<int>(states_.size()) - 2);
+  }
+  static bool isState(double s) { return s == std::floor(s); }
+  bool ok() const { return status_ == Status::Converged; }
+
+  // The blend of segment at t from start; unanchored, placed by its best rigid fit onto `onto`.
+  SolveResult solveAt(int segment, double t, const Points& start, const Points& onto) {
+    std::vector<double> w(states_.size(), 0.0);
+    w[segment] = 1.0 - t;
+    w[segment + 1] = t;
+    SolveResult r = solveBlend(mesh_, blendTerms(per_state_, w), states_, w, anchors_, start,
+                               opt_, false);
+    if (usable(r) && anchors_.empty())
+      r.positions = transformed(r.positions, rigidFit(r.positions, onto, weights_));
+    return r;
+  }
+
+  // The energy of the blend of segment at t at X.
+  double blendEnergy(int segment, double t, const Points& X) const {
+    std::vector<double> w(states_.size(), 0.0);
+    w[segment] = 1.0 - t;
+    w[segment + 1] = t;
+    return Objective(mesh_, blendTerms(per_state_, w), opt_.metric, opt_.volume_stiffness)
+        .energy(X);
+  }
+
+  // False (and the status set) when the solve failed or the user cancelled.
+  bool accept(const SolveResult& r, double s) {
+    if (!usable(r)) {
+      status_ = r.status == Status::Cancelled ? Status::Cancelled : Status::Unreachable;
+      message_ = "sample s = " + std::to_string(s) + " was not reached flip-free: " +
+                 statusName(r.status) + (r.message.empty() ? "" : ", " + r.message);
+      return false;
+    }
+    return advance();
+  }
+
+  // Reports one more sample or solve done; false (and the status set) when cancelled.
+  bool advance() {
+    ++done_;
+    estimate_ = std::max(estimate_, done_ + 1);
+    if ((progress_ && !progress_(done_, estimate_)) ||
+        (opt_.solver.cancel && opt_.solver.cancel->load())) {
+      status_ = Status::Cancelled;
+      message_ = "cancelled after " + std::to_string(done_) + " samples and checks";
+      return false;
+    }
+    return true;
+  }
+
+  // The in-betweens ts (ascending, in (0, 1) of segment) by continuation from its start state,
+  // each from the one before, predicted by linear extrapolation cut at the flip bound.
+  void continueSegment(int segment, const std::vector<double>& s_values) {
+    const size_t first = out_.size();
+    std::vector<std::pair<double, Points>> history = {{0.0, states_[segment]}};
+    for (double s : s_values) {
+      const double t = s - segment;
+      const Points& X1 = history.back().second;
+      Points start = X1;
+      if (opt_.predictor && history.size() == 2) {
+        const auto& [t0, X0] = history.front();
+        const Points D = (t - history.back().first) / (history.back().first - t0) * (X1 - X0);
+        const double alpha =
+            std::min(1.0, opt_.solver.flip_safety *
+                              flipBound(X1, D, mesh_.tets(), 1.0 / opt_.solver.flip_safety));
+        const Points guess = X1 + alpha * D;
+        if (blendEnergy(segment, t, guess) < blendEnergy(segment, t, X1)) start = guess;
+      }
+      SolveResult r = solveAt(segment, t, start, X1);
+      const bool reached = accept(r, s);
+      if (!usable(r)) return;  // the samples before stay in the segment start's placement
+      Points X = r.positions;
+      out_.push_back({s, X, std::move(r)});
+      history.emplace_back(t, std::move(X));
+      if (history.size() > 2) history.erase(history.begin());
+      if (!reached) return;
+    }
+    if (!anchors_.empty()) return;
+    // The segment's end, placed the same way, and the rigid motion G from it onto the end state:
+    // each sample takes its share t of G (slerp about the end's centroid).
+    const SolveResult end = solveAt(segment, 1.0, history.back().second, history.back().second);
+    if (!usable(end)) {
+      accept(end, segment + 1.0);
+      return;
+    }
+    const Mat4 G = rigidFit(end.positions, states_[segment + 1], weights_);
+    const Vec3 c = centroid(end.positions, weights_);
+    for (size_t j = first; j < out_.size(); ++j)
+      out_[j].X = transformed(out_[j].X, interpolateTransform(Mat4::Identity(), G, out_[j].s - segment, c));
+    out_.back().result.total_seconds += end.total_seconds;
+  }
+
+  // A gap between neighbouring samples a and b (indices into out_) with its middle solved.
+  struct Gap {
+    double score;  // worst figure over the tolerance (> 1: misses); inverted tets: +inf
+    int a;
+    Sample middle;
+    CrossfadeError error;
+  };
+
+  // Solves the middle of the gap (a, a + 1) and measures its crossfade there.
+  std::optional<Gap> measure(int a) {
+    const Sample &A = out_[a], &B = out_[a + 1];
+    const double s = 0.5 * (A.s + B.s);
+    const int segment = segmentOf(A.s);
+    const double t = s - segment;
+    const Points C = 0.5 * (A.X + B.X);
+    // The crossfade is the better start when it is flip-free and lower.
+    const Points* start = &A.X;
+    if (crossfadeError(mesh_, C, A.X).inverted == 0 &&
+        blendEnergy(segment, t, C) < blendEnergy(segment, t, A.X))
+      start = &C;
+    SolveResult r = solveAt(segment, t, *start, C);
+    ++checks_;
+    if (!accept(r, s)) return std::nullopt;
+    const CrossfadeError error = crossfadeError(mesh_, C, r.positions);
+    Gap g{0.0, a, {s, r.positions, std::move(r)}, error};
+    const double tol = opt_.crossfade_tolerance;
+    g.score = g.error.inverted ? std::numeric_limits<double>::infinity()
+                               : std::max(g.error.tet, g.error.volume) / tol;
+    return g;
+  }
+
+  // Inserts the middles of failing gaps, worst first, until every gap is within the tolerance
+  // or max_samples is reached; the figures are those of the final gaps.
+  void refine(MorphResult& out) {
+    std::vector<Gap> gaps;
+    for (int a = 0; a + 1 < static_cast<int>(out_.size()); ++a) {
+      estimate_ = std::max(estimate_, done_ + static_cast<int>(out_.size()) - a);
+      std::optional<Gap> g = measure(a);
+      if (!g) return;
+      gaps.push_back(std::move(*g));
+    }
+    while (true) {
+      auto worst = std::max_element(gaps.begin(), gaps.end(),
+                                    [](const Gap& x, const Gap& y) { return x.score < y.score; });
+      if (worst == gaps.end() || worst->score <= 1.0) break;
+      if (static_cast<int>(out_.size()) >= opt_.max_samples) {
+        out.crossfade_met = false;
+        break;
+      }
+      // Insert the middle after sample a; indices past it shift by one.
+      const int a = worst->a;
+      out_.insert(out_.begin() + a + 1, std::move(worst->middle));
+      gaps.erase(worst);
+      for (Gap& g : gaps)
+        if (g.a > a) ++g.a;
+      for (int side : {a, a + 1}) {
+        std::optional<Gap> g = measure(side);
+        if (!g) return;
+        gaps.push_back(std::move(*g));
+      }
+    }
+    for (const Gap& g : gaps) {
+      out.crossfade.tet = std::max(out.crossfade.tet, g.error.tet);
+      out.crossfade.volume = std::max(out.crossfade.volume, g.error.volume);
+      out.crossfade.inverted = std::max(out.crossfade.inverted, g.error.inverted);
+    }
+    out.checks = checks_;
+  }
+
+  const TetMesh& mesh_;
+  const std::vector<Points>& states_;
+  const std::vector<int>& anchors_;
+  const InterpolationOptions& opt_;
+  const std::function<bool(int, int)>& progress_;
+  const std::vector<double> weights_;  // vertex volumes: the rigid fits' weights
+  std::vector<std::vector<Term>> per_state_;
+  std::vector<Sample> out_;
+  Status status_ = Status::Converged;
+  std::string message_;
+  int done_ = 0, estimate_ = 0, checks_ = 0;
+};
+
+}  // namespace
+
 MorphResult morphSequence(const TetMesh& mesh, const std::vector<Points>& states,
                           const std::vector<double>& samples, const std::vector<int>& anchors,
                           const InterpolationOptions& opt,
@@ -234,8 +492,7 @@ MorphResult morphSequence(const TetMesh& mesh, const std::vector<Points>& states
   const auto t0 = std::chrono::steady_clock::now();
   const int K = static_cast<int>(states.size());
   if (K < 2) throw std::invalid_argument("a morph needs at least two states");
-  std::vector<std::vector<Term>> per_state;
-  for (int k = 0; k < K; ++k) per_state.push_back(stateTerms(mesh, states[k], k));
+  if (samples.empty()) throw std::invalid_argument("a morph needs at least one sample");
   for (size_t i = 0; i < samples.size(); ++i) {
     if (!(samples[i] >= 0.0 && samples[i] <= K - 1))
       throw std::invalid_argument("sample " + std::to_string(i) + " (" +
@@ -245,114 +502,13 @@ MorphResult morphSequence(const TetMesh& mesh, const std::vector<Points>& states
       throw std::invalid_argument("samples must be strictly increasing (sample " +
                                   std::to_string(i) + ")");
   }
+  if (!(opt.crossfade_tolerance >= 0.0) || !std::isfinite(opt.crossfade_tolerance))
+    throw std::invalid_argument("the crossfade tolerance must be finite and >= 0");
+  if (opt.crossfade_tolerance > 0.0 && opt.max_samples < 2)
+    throw std::invalid_argument("max_samples must be at least 2 to refine a morph");
   checkAnchors(anchors, states[0]);
-  const std::vector<double> vertex_weights = vertexVolumes(mesh);
-  auto weightsAt = [K](int segment, double t) {
-    std::vector<double> w(K, 0.0);
-    w[segment] = 1.0 - t;
-    w[segment + 1] = t;
-    return w;
-  };
-
   MorphResult out;
-  // The last two positions reached and their sample values: the continuation's history.
-  std::vector<std::pair<double, Points>> history;
-  auto remember = [&history](double s, const Points& X) {
-    history.emplace_back(s, X);
-    if (history.size() > 2) history.erase(history.begin());
-  };
-  auto solveAt = [&](int segment, double t, double s) {
-    std::vector<double> w = weightsAt(segment, t);
-    std::vector<Term> terms = blendTerms(per_state, w);
-    const Points& X1 = history.back().second;
-    Points start = X1;
-    if (opt.predictor && history.size() == 2) {
-      const auto& [s0, X0] = history.front();
-      const Points D = (s - history.back().first) / (history.back().first - s0) * (X1 - X0);
-      const double alpha =
-          std::min(1.0, opt.solver.flip_safety *
-                            flipBound(X1, D, mesh.tets(), 1.0 / opt.solver.flip_safety));
-      const Points guess = X1 + alpha * D;
-      const Objective objective(mesh, terms, opt.metric);
-      if (objective.energy(guess) < objective.energy(X1)) start = guess;
-    }
-    return solveBlend(mesh, std::move(terms), states, w, anchors, start, opt, false);
-  };
-  // Unanchored samples of the open segment are solved in the gauge the pins carry along from
-  // its start state; closing the segment solves its end (t = 1) in that gauge too, and moves
-  // each sample by its share t of the rigid motion G that takes that end onto the end state
-  // (slerp about the end's centroid): no pops, no drift, the state itself at t = 1.
-  int open = -1;
-  std::vector<std::pair<size_t, double>> pending;  // (index in out, t) of the open segment
-  auto close = [&](bool solve_end) {
-    if (open < 0 || pending.empty() || !anchors.empty() || !solve_end) {
-      pending.clear();
-      return;
-    }
-    const SolveResult end = solveAt(open, 1.0, open + 1.0);
-    if (usable(end)) {
-      const Vec3 c = centroid(end.positions, vertex_weights);
-      const Vec3 c1 = centroid(states[open + 1], vertex_weights);
-      Mat4 G = Mat4::Identity();
-      G.topLeftCorner<3, 3>() = bestRotation(end.positions, c, states[open + 1], c1, vertex_weights);
-      G.topRightCorner<3, 1>() = c1 - G.topLeftCorner<3, 3>() * c;
-      for (const auto& [j, t] : pending)
-        out.positions[j] = transformed(out.positions[j],
-                                       interpolateTransform(Mat4::Identity(), G, t, c));
-      out.samples.back().total_seconds += end.total_seconds;
-      history = {{open + pending.back().second, out.positions[pending.back().first]}};
-    }
-    pending.clear();
-  };
-
-  const int n = static_cast<int>(samples.size());
-  bool finished = true;
-  for (int i = 0; i < n; ++i) {
-    const double s = samples[i];
-    const int segment = std::min(static_cast<int>(std::floor(s)), K - 2);
-    const double t = s - segment;
-    SolveResult r;
-    if (t == 0.0 || t == 1.0) {  // a state itself, exactly
-      const int k = segment + static_cast<int>(t);
-      if (open == k - 1) close(true);
-      r.positions = states[k];
-      r.status = Status::Converged;
-      r.reach_iterations = 1;
-      remember(s, states[k]);
-      open = k;
-    } else {
-      if (open != segment) {
-        close(true);
-        if (history.empty() || history.back().first != segment) remember(segment, states[segment]);
-        open = segment;
-      }
-      r = solveAt(segment, t, s);
-      if (usable(r)) {
-        pending.emplace_back(out.positions.size(), t);
-        remember(s, r.positions);
-      }
-    }
-    if (!usable(r)) {
-      out.status = r.status == Status::Cancelled ? Status::Cancelled : Status::Unreachable;
-      out.message = "sample " + std::to_string(i) + " (s = " + std::to_string(s) +
-                    ") was not reached flip-free: " + statusName(r.status) +
-                    (r.message.empty() ? "" : ", " + r.message);
-      finished = false;
-      break;
-    }
-    out.positions.push_back(r.positions);
-    out.samples.push_back(std::move(r));
-    if ((progress && !progress(i + 1, n)) || (opt.solver.cancel && opt.solver.cancel->load())) {
-      if (i + 1 < n) {
-        out.status = Status::Cancelled;
-        out.message = "cancelled after sample " + std::to_string(i);
-        finished = false;
-      }
-      break;
-    }
-  }
-  // A sequence cut short keeps its open segment in the gauge of the segment's start state.
-  close(finished);
+  Morph(mesh, states, anchors, opt, progress).run(samples, out);
   out.total_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;

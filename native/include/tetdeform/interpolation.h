@@ -8,13 +8,19 @@
 //
 // Rigid motions: without anchors the energy is invariant to them. Each solve then pins a 3-2-1
 // set of coordinates of its start (an exact elimination, not a regularised solve). One blend
-// (interpolate) is then moved rigidly onto the states (see alignRigidly). A sequence keeps the
-// gauge the pins carry by continuity through each segment, solves the segment's end in it, and
-// moves every sample by its share t of the rigid motion from that end onto the end state: no
-// drift, no pops (a best fit against the states is ill posed once they differ by a full turn),
-// and the states exactly at integer samples. With anchors, the anchored vertices go to the blend
-// of their positions in the states and must hold the rigid motion (at least three
-// non-collinear vertices).
+// (interpolate) is then moved rigidly onto the states (see alignRigidly). A sequence places each
+// sample by its best rigid fit onto the sample before (the least rigid motion between
+// neighbours, whatever the pins did), solves the segment's end the same way, and moves every
+// sample by its share t of the rigid motion from that end onto the end state: no drift, no pops
+// (a best fit against the states is ill posed once they differ by a full turn, and the pins'
+// gauge turns with the vertices they hold), and the states exactly at integer samples. With
+// anchors, the anchored vertices go to the blend of their positions in the states and must hold
+// the rigid motion (at least three non-collinear vertices).
+//
+// Shape keys play a morph as the linear crossfade of neighbouring samples, which shrinks what
+// turns between them (a chord is shorter than its arc). With a crossfade tolerance the sequence
+// checks every gap at its middle against the blend solved there and inserts that blend as a
+// sample where the crossfade misses.
 #pragma once
 #include <functional>
 #include <string>
@@ -56,10 +62,29 @@ std::vector<double> vertexVolumes(const TetMesh& mesh);
 
 struct InterpolationOptions {
   Metric metric = Metric::LSD;
+  double volume_stiffness = 0.0;  // kappa of every term (Objective): kappa (log det J)^2
   SolverOptions solver;
   // Start each sample from a linear extrapolation of the two before it, cut at the flip bound.
   bool predictor = true;
+  // morphSequence: > 0 checks the crossfade of every gap between neighbouring samples at its
+  // middle (CrossfadeError) and inserts the blend solved there as a sample where any figure
+  // exceeds this relative tolerance, worst gap first, up to max_samples samples in all.
+  double crossfade_tolerance = 0.0;
+  int max_samples = 1025;
 };
+
+// The linear crossfade C = (X_a + X_b) / 2 of a gap's two samples against the blend X solved at
+// the gap's middle.
+struct CrossfadeError {
+  double tet = 0.0;     // max over tets of |vol(C_e) - vol(X_e)| / vol(X_e)
+  double volume = 0.0;  // |vol(C) - vol(X)| / vol(X), the whole mesh
+  int inverted = 0;     // tets C inverts or flattens
+  // True when C has no inverted tet and both volume figures are <= tolerance.
+  bool within(double tolerance) const;
+};
+
+// The figures of C (#V by 3) against X (#V by 3) over the tets of mesh.
+CrossfadeError crossfadeError(const TetMesh& mesh, const Points& C, const Points& X);
 
 // One K-way blend from start (#V by 3, flip-free), anchors held at the blend of their state
 // positions (none: aligned rigidly onto the states). Throws std::invalid_argument on bad input (see interpolationTerms, anchors).
@@ -68,17 +93,28 @@ SolveResult interpolate(const TetMesh& mesh, const std::vector<Points>& states,
                         const std::vector<int>& anchors, const InterpolationOptions& options = {});
 
 struct MorphResult {
+  std::vector<double> values;        // the sample value of each position, ascending
   std::vector<Points> positions;     // one #V by 3 array per sample reached
-  std::vector<SolveResult> samples;  // per sample reached (integer samples: no solve, 0 its)
+  // Per sample reached, its solve's figures (integer samples: no solve, 0 iterations); their
+  // positions are empty (positions holds the placed samples).
+  std::vector<SolveResult> samples;
   Status status = Status::Converged;  // Converged when every sample was reached
   std::string message;                // which sample failed and why
+  // With a crossfade tolerance: the worst figures over the final gaps (each figure its own
+  // maximum), how many gap middles were solved to measure them, and whether every gap is
+  // within the tolerance (false when max_samples stopped the refinement).
+  CrossfadeError crossfade;
+  int checks = 0;
+  bool crossfade_met = true;
   double total_seconds = 0.0;
 };
 
 // The chain morph M_0 -> M_1 -> ... -> M_{K-1}: samples sorted in [0, K-1]; sample s in segment
 // i = floor(s) blends states i and i+1 with t = s - i (Eq. 6); integer samples return the states
-// exactly. Continuation runs across segments. progress(i, n) after each sample may return false
-// to cancel; a sample that cannot be reached flip-free ends the sequence (the samples before it
+// exactly. Continuation runs across segments. With options.crossfade_tolerance the states
+// between the first and last sample join the samples and gaps are refined (values: the samples
+// solved). progress(i, n) after each solve (n: an estimate while refining) may return false to
+// cancel; a sample that cannot be reached flip-free ends the sequence (the samples before it
 // are kept). Throws std::invalid_argument on bad input.
 MorphResult morphSequence(const TetMesh& mesh, const std::vector<Points>& states,
                           const std::vector<double>& samples, const std::vector<int>& anchors,
