@@ -184,7 +184,7 @@ Assembler::Assembler(const Objective& objective, std::vector<char> constrained, 
 
 double Assembler::evaluate(const Points& X, Eigen::VectorXd* gradient, HessianKind kind,
                            const Eigen::VectorXd* dx, Eigen::VectorXd* hdx,
-                           BlendDerivatives* blend) {
+                           BlendDerivatives* blend, const std::vector<double>* term_weights) {
   if (!gradient) return objective_.energy(X);
   const TetMesh& mesh = objective_.mesh();
   const auto& tets = mesh.tets();
@@ -218,6 +218,7 @@ double Assembler::evaluate(const Points& X, Eigen::VectorXd* gradient, HessianKi
       std::vector<Mat3> D(nw), Q(nw);
       for (int idx = chunk_start_[chunk]; idx < chunk_start_[chunk + 1]; ++idx) {
         const Term& term = terms[term_order_[idx]];
+        const double weight = term_weights ? (*term_weights)[term_order_[idx]] : term.weight;
         const Mat3 J = edgeMatrix(X, tets, term.tet) * term.B;
         double psi;
         Mat3 P;
@@ -228,30 +229,30 @@ double Assembler::evaluate(const Points& X, Eigen::VectorXd* gradient, HessianKi
         SpectralHessian S;
         if (kind == HessianKind::Exact) {
           finite = energyGradient(metric, J, psi, P, kappa) && energyHessian(metric, J, HJ, kappa);
-          if (finite) elementDerivatives(term.B, term.weight, P, &HJ, g, &He);
+          if (finite) elementDerivatives(term.B, weight, P, &HJ, g, &He);
         } else if (need_he) {
           // The projected Hessian goes from the SVD frame straight to the vertices.
           finite = projectedSpectral(metric, J, psi, P, S, kappa);
           if (finite) {
             const Eigen::Matrix<double, 4, 3> W = vertexMap(term.B);
-            g.noalias() = term.weight * P * W.transpose();
-            He.noalias() = sandwich<4>(S, W * S.V, term.weight);
+            g.noalias() = weight * P * W.transpose();
+            He.noalias() = sandwich<4>(S, W * S.V, weight);
           }
         } else {
           finite = energyGradient(metric, J, psi, P, kappa);
-          if (finite) elementDerivatives(term.B, term.weight, P, nullptr, g, nullptr);
+          if (finite) elementDerivatives(term.B, weight, P, nullptr, g, nullptr);
         }
         if (!finite) {
           ++infinite;
           continue;
         }
-        energy += term.weight * psi;
+        energy += weight * psi;
         const auto v = tets.row(term.tet);
         if (nw) {
           // J = F M(w) with F = X_e W_base: dJ/dw_i = F S_i, and the coupling's exact part
           // d(P : X_e W_i)/dX_e = P W_i^T with W_i = vertexMap(B_base S_i).
           const int k = term_order_[idx];
-          const double c = term.weight;
+          const double c = weight;
           const Mat3 F = edgeMatrix(X, tets, term.tet) * objective_.baseMatrix(k);
           Eigen::VectorXd& sums = weight_sums[chunk];
           const Eigen::Matrix<double, 4, 3> W = vertexMap(term.B);

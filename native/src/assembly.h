@@ -30,11 +30,14 @@ class Assembler {
   // Energy at X (#V by 3); fills the gradient (3 #V, zero on constrained vertices) and the
   // Hessian values when asked. If dx is given, also hdx = H dx (all rows, constrained included,
   // from the unmasked element Hessians). With blend, also the weight derivatives (ww and xw
-  // with a Hessian kind only). Returns +inf (and fills nothing reliable) when a barrier term
-  // is infinite.
+  // with a Hessian kind only). term_weights (#terms, any sign) replace the terms' weights: the
+  // derivatives are linear in them, so rates of the weights give rates of the gradient (the
+  // solver's tangent). Returns +inf (and fills nothing reliable) when a barrier term is
+  // infinite.
   double evaluate(const Points& X, Eigen::VectorXd* gradient, HessianKind kind,
                   const Eigen::VectorXd* dx = nullptr, Eigen::VectorXd* hdx = nullptr,
-                  BlendDerivatives* blend = nullptr);
+                  BlendDerivatives* blend = nullptr,
+                  const std::vector<double>* term_weights = nullptr);
 
   const SparseMatrix& hessian() const { return H_; }
   bool full() const { return full_; }

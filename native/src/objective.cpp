@@ -83,6 +83,17 @@ std::vector<double> Objective::termEnergies(const Points& X) const {
   return e;
 }
 
+void Objective::setTermWeights(const std::vector<double>& weights) {
+  if (weights.size() != terms_.size())
+    throw std::invalid_argument("Objective::setTermWeights: " + std::to_string(weights.size()) +
+                                " weights for " + std::to_string(terms_.size()) + " terms");
+  for (size_t k = 0; k < weights.size(); ++k)
+    if (!std::isfinite(weights[k]) || weights[k] < 0.0)
+      throw std::invalid_argument("Objective::setTermWeights: weight " + std::to_string(k) +
+                                  " is negative or not finite");
+  for (size_t k = 0; k < weights.size(); ++k) terms_[k].weight = weights[k];
+}
+
 void Objective::setBlend(std::vector<Mat3> S, const Eigen::VectorXd& weights) {
   const size_t n = weights.size();
   if (n == 0 || S.size() != terms_.size() * n)

@@ -186,6 +186,13 @@ class NewtonSystem {
     return E;
   }
 
+  // Gradient at X with the term weights `weights` (#terms, any sign) in place of the objective's,
+  // pinned rows zero like evaluate()'s: with rates of the weights, the rate of the gradient.
+  void gradient(const Points& X, const std::vector<double>& weights, Eigen::VectorXd& g) {
+    assembler_.evaluate(X, &g, HessianKind::None, nullptr, nullptr, nullptr, &weights);
+    for (int i : pinned_) g(i) = 0.0;
+  }
+
   // Solutions D (3 #V by k) of Z^T H Z Y = Z^T R, D = Z Y, for the k columns of R (the
   // Newton step's right-hand side -(g + H dx)): zero on the fixed vertices and pinned
   // coordinates.
@@ -279,8 +286,22 @@ class NewtonSystem {
 struct Session::State {
   State(const Objective& objective, const Constraints& c, const Points& start,
         const SolverOptions& options);
-  // Restarts the continuation at the current positions (after new targets).
+  // Restarts the continuation at the current positions (after new targets, weights or
+  // positions).
   void restart();
+  // Energy, gradient g and Hessian of kind k at X, with hdx = H dx (NewtonSystem::evaluate):
+  // those of the last call when it was at X with kind k (assembled) and dx is zero.
+  double evaluate(HessianKind k, const Eigen::VectorXd& dx, Eigen::VectorXd& g,
+                  Eigen::VectorXd& hdx);
+  // Evaluates at X and solves for a step with solve(definite_only): on the exact Hessian first
+  // when try_exact, on the solver's own kind when that one is indefinite. Returns whether a
+  // solve succeeded (used_exact: on the exact Hessian); times and CG iterations go to res.
+  template <class Solve>
+  bool solveOnHessian(bool try_exact, const Eigen::VectorXd& dx, double& E, Eigen::VectorXd& g,
+                      Eigen::VectorXd& hdx, SolveResult& res, bool& used_exact,
+                      const Solve& solve);
+  // Session::tangent.
+  Points tangent(const std::vector<double>& weight_rate, const Points& target_rate);
   // Iterates from t0 until done, cancelled or the time limit (0: none); with at_least_one the
   // limit is a budget: the next iteration is predicted by the last one, and one is always run.
   SolveResult run(double limit, Clock::time_point t0, bool at_least_one);
@@ -311,6 +332,12 @@ struct Session::State {
   Status status = Status::IterationLimit;
   std::string message;
   double last_iteration_seconds = 0.0;
+  double diagonal = 0.0;  // of the rest positions' bounding box
+  // The assembler holds the Hessian of assembled_kind at X, with energy_at and gradient_at.
+  bool assembled = false;
+  HessianKind assembled_kind = HessianKind::None;
+  double energy_at = 0.0;
+  Eigen::VectorXd gradient_at;
 };
 
 Session::State::State(const Objective& objective, const Constraints& c, const Points& start,
@@ -354,6 +381,7 @@ Session::State::State(const Objective& objective, const Constraints& c, const Po
   }
   system = std::make_unique<NewtonSystem>(obj, *cs, *linear);
   kind = paper ? HessianKind::Exact : HessianKind::Projected;
+  diagonal = (mesh.rest().colwise().maxCoeff() - mesh.rest().colwise().minCoeff()).norm();
   restart();
 }
 
@@ -363,7 +391,11 @@ void Session::State::restart() {
   lambda = 0.0;
   max_dlambda = std::min(1.0, (M_PI / 6.0) / std::max(cs->maxRotation(), 1e-12));
   dlambda = max_dlambda;
-  reached = false;
+  // Targets met already (new weights at a converged state, a predictor that carried the handles
+  // along, anchors or pins alone): no path to follow, and the first iteration is a converging
+  // one (exact Hessian, Armijo) instead of a carrying one that takes any finite step.
+  reached = cs->displacement(X, cs->targets(1.0)).lpNorm<Eigen::Infinity>() <= 1e-12 * diagonal;
+  if (reached) lambda = 1.0;
   stalled = 0;
   g_ref = -1.0;
   exact_failed = rough_failed = false;
@@ -371,6 +403,40 @@ void Session::State::restart() {
   finished = false;
   status = Status::IterationLimit;
   message.clear();
+}
+
+double Session::State::evaluate(HessianKind k, const Eigen::VectorXd& dx, Eigen::VectorXd& g,
+                                Eigen::VectorXd& hdx) {
+  if (assembled && assembled_kind == k && dx.isZero(0.0)) {
+    g = gradient_at;
+    hdx.setZero(dx.size());
+    return energy_at;
+  }
+  energy_at = system->evaluate(X, k, dx, g, hdx, nw ? &blend : nullptr);
+  gradient_at = g;
+  assembled = true;
+  assembled_kind = k;
+  return energy_at;
+}
+
+template <class Solve>
+bool Session::State::solveOnHessian(bool try_exact, const Eigen::VectorXd& dx, double& E,
+                                    Eigen::VectorXd& g, Eigen::VectorXd& hdx, SolveResult& res,
+                                    bool& used_exact, const Solve& solve) {
+  bool ok = false;
+  for (const HessianKind k : {try_exact ? HessianKind::Exact : kind, kind}) {
+    auto te = Clock::now();
+    E = evaluate(k, dx, g, hdx);
+    res.element_seconds += since(te);
+    auto ts = Clock::now();
+    ok = solve(k == HessianKind::Exact && !paper);
+    res.solve_seconds += since(ts);
+    res.cg_iterations += linear->iterations;
+    used_exact = ok && k == HessianKind::Exact && !paper;
+    if (ok || k == kind) break;
+    exact_failed = true;
+  }
+  return ok;
 }
 
 SolveResult Session::State::run(double limit, Clock::time_point t0, bool at_least_one) {
@@ -412,27 +478,18 @@ SolveResult Session::State::run(double limit, Clock::time_point t0, bool at_leas
     linear->tolerance = reached || rough_failed
                             ? opt.cg_tolerance
                             : std::max(opt.cg_tolerance, opt.cg_reach_tolerance);
-    bool ok = false, used_exact = false;
-    for (const HessianKind k : {try_exact ? HessianKind::Exact : kind, kind}) {
-      auto te = Clock::now();
-      E = system->evaluate(X, k, dx, g, hdx, nw ? &blend : nullptr);
-      res.element_seconds += since(te);
-      auto ts = Clock::now();
-      const bool definite_only = k == HessianKind::Exact && !paper;
-      if (nw) {
-        ok = system->blendDirection(-(g + hdx), -(blend.gradient + blend.xw.transpose() * dx),
-                                    blend, d, dw, definite_only);
-      } else {
-        Eigen::MatrixXd D;
-        ok = system->direction(-(g + hdx), D, definite_only);
-        if (ok) d = D.col(0);
-      }
-      res.solve_seconds += since(ts);
-      res.cg_iterations += linear->iterations;
-      used_exact = ok && k == HessianKind::Exact && !paper;
-      if (ok || k == kind) break;
-      exact_failed = true;
-    }
+    bool used_exact = false;
+    const bool ok =
+        solveOnHessian(try_exact, dx, E, g, hdx, res, used_exact, [&](bool definite_only) {
+          if (nw)
+            return system->blendDirection(-(g + hdx),
+                                          -(blend.gradient + blend.xw.transpose() * dx), blend,
+                                          d, dw, definite_only);
+          Eigen::MatrixXd D;
+          if (!system->direction(-(g + hdx), D, definite_only)) return false;
+          d = D.col(0);
+          return true;
+        });
     if (used_exact) ++res.exact_iterations;
     const double gnorm =
         nw ? std::hypot(system->gradientNorm(g), blend.gradient.norm()) : system->gradientNorm(g);
@@ -452,9 +509,9 @@ SolveResult Session::State::run(double limit, Clock::time_point t0, bool at_leas
     }
     d += dx;
     // The paper's safeguard: fall back to steepest descent when d is not a descent direction.
-    if (reached &&
-        g.dot(d) + (nw ? blend.gradient.dot(dw) : 0.0) >
-            -1e-12 * (d.squaredNorm() + dw.squaredNorm())) {
+    const bool descent = !reached || g.dot(d) + (nw ? blend.gradient.dot(dw) : 0.0) <=
+                                         -1e-12 * (d.squaredNorm() + dw.squaredNorm());
+    if (!descent) {
       d = -g;
       if (nw) dw = -blend.gradient;
     }
@@ -471,6 +528,10 @@ SolveResult Session::State::run(double limit, Clock::time_point t0, bool at_leas
     if (nw) alpha = std::min(alpha, opt.flip_safety * obj.blendBound(dw, 1.0 / opt.flip_safety));
     double E_new = std::numeric_limits<double>::infinity();
     const double slope = g.dot(d) + (nw ? blend.gradient.dot(dw) : 0.0);
+    // The Newton decrement -slope on a definite Hessian: below the tolerance, this step is the
+    // last one (options.decrement_tolerance).
+    const bool last_step = reached && descent && !paper && opt.decrement_tolerance > 0.0 &&
+                           -slope <= opt.decrement_tolerance * std::max(std::abs(E), 1e-300);
     int backtracks = 0;
     for (; backtracks < 60; ++backtracks, alpha *= opt.backtrack) {
       const Points Y = step(X, d, alpha);
@@ -498,6 +559,7 @@ SolveResult Session::State::run(double limit, Clock::time_point t0, bool at_leas
       alpha = 0.0;
     }
     const bool was_reached = reached;
+    assembled = false;  // X or the blend weights moved, or the line search set and reset them
     if (alpha > 0.0) X = step(X, d, alpha);
     if (nw) {
       if (alpha > 0.0) w += alpha * dw;
@@ -505,6 +567,7 @@ SolveResult Session::State::run(double limit, Clock::time_point t0, bool at_leas
     }
     if (alpha >= 1.0) exact_failed = false;  // a full step: close enough to try it again
     ++iterations;
+    if (was_reached && reach_iterations == 0) reach_iterations = iterations;  // met at start
     if (!reached) {
       // Part of the path gained: the whole sub-step, or the fraction alpha of it.
       const double gained = std::min(alpha, 1.0) * (trial - lambda);
@@ -541,7 +604,8 @@ SolveResult Session::State::run(double limit, Clock::time_point t0, bool at_leas
       finished = true;
       break;
     }
-    if (was_reached && decrease >= 0.0 && decrease <= opt.energy_tolerance * std::abs(E)) {
+    if (was_reached && ((decrease >= 0.0 && decrease <= opt.energy_tolerance * std::abs(E)) ||
+                        (last_step && alpha >= 1.0))) {
       status = Status::Converged;
       finished = true;
       break;
@@ -553,9 +617,7 @@ SolveResult Session::State::run(double limit, Clock::time_point t0, bool at_leas
   res.energy = obj.energy(X);
   res.handle_error = handleError(*constraints, X, mesh.rest());
   if (status == Status::Converged) {
-    const double diag =
-        (mesh.rest().colwise().maxCoeff() - mesh.rest().colwise().minCoeff()).norm();
-    if (res.handle_error > 1e-6 * diag) {
+    if (res.handle_error > 1e-6 * diagonal) {
       status = Status::Unreachable;
       message = "the targets contradict each other: least-squares handle error " +
                 std::to_string(res.handle_error);
@@ -586,6 +648,65 @@ void Session::setConstraints(const Constraints& constraints) {
   s.cs->retarget(*next, s.X);
   s.constraints = std::move(next);
   s.restart();
+}
+
+void Session::setTermWeights(const std::vector<double>& weights) {
+  State& s = *state_;
+  s.obj.setTermWeights(weights);  // checks them first
+  s.assembled = false;
+  s.restart();
+}
+
+void Session::setPositions(const Points& X) {
+  State& s = *state_;
+  if (std::string why = checkStart(s.obj, X); !why.empty())
+    throw std::invalid_argument("setPositions: " + why);
+  s.X = X;
+  s.assembled = false;
+  setConstraints(*s.constraints);  // the paths start from X
+}
+
+Points Session::State::tangent(const std::vector<double>& weight_rate, const Points& target_rate) {
+  if (nw) throw std::invalid_argument("tangent: not for an objective with a blend (setBlend)");
+  if (weight_rate.size() != obj.terms().size())
+    throw std::invalid_argument("tangent: " + std::to_string(weight_rate.size()) +
+                                " weight rates for " + std::to_string(obj.terms().size()) +
+                                " terms");
+  for (double r : weight_rate)
+    if (!std::isfinite(r)) throw std::invalid_argument("tangent: weight rates must be finite");
+  if (target_rate.rows() != constraints->numPoints() || !target_rate.allFinite())
+    throw std::invalid_argument("tangent: need finite rates for the " +
+                                std::to_string(constraints->numPoints()) +
+                                " constrained points, got " +
+                                std::to_string(target_rate.rows()));
+  // The constrained unknowns' velocity: displacement() is affine in the targets and exact on
+  // the points' own positions, so from those plus the rates it is the linearised motion.
+  Points P(target_rate.rows(), 3);
+  int i = 0;
+  for (const PointGroup& group : constraints->groups)
+    for (const MeshPoint& p : group.points) P.row(i++) = p.position(X).transpose();
+  const Eigen::VectorXd vc = cs->displacement(X, P + target_rate);
+  Eigen::VectorXd rate_gradient, g, hvc, v;
+  system->gradient(X, weight_rate, rate_gradient);
+  linear->tolerance = opt.cg_tolerance;
+  double E = 0.0;
+  bool used_exact = false;
+  SolveResult timing;
+  const bool ok = solveOnHessian(!paper && opt.exact_hessian_when_definite, vc, E, g, hvc, timing,
+                                 used_exact, [&](bool definite_only) {
+                                   Eigen::MatrixXd D;
+                                   if (!system->direction(-(rate_gradient + hvc), D,
+                                                          definite_only))
+                                     return false;
+                                   v = D.col(0);
+                                   return v.allFinite();
+                                 });
+  if (!ok) throw std::runtime_error("tangent: the linear solve failed");
+  return asPoints(v + vc);
+}
+
+Points Session::tangent(const std::vector<double>& weight_rate, const Points& target_rate) {
+  return state_->tangent(weight_rate, target_rate);
 }
 
 SolveResult Session::run(double seconds) {

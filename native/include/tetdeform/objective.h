@@ -49,6 +49,10 @@ class Objective {
   double energy(const Points& X) const;
   // Per-term energies (#terms), +inf where infinite.
   std::vector<double> termEnergies(const Points& X) const;
+  // New weights (#terms, finite, >= 0) for the same terms (tets and matrices): the next blend of
+  // a morph (Eq. 6 at another t) keeps everything built on the terms, such as a solver's
+  // Hessian pattern. Throws std::invalid_argument on another size or a bad value.
+  void setTermWeights(const std::vector<double>& weights);
 
   // Deformation learning (Song & Liu, Sec. 5.4, Eq. 9): term k's matrix becomes
   // B_k * M_k(w), M_k(w) = sum_i w_i S[k * n + i] (n = weights.size() examples, #terms * n

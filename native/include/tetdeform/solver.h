@@ -33,8 +33,17 @@ struct SolverOptions {
   int max_iterations = 200;
   // Stop when ||g|| <= gradient_tolerance * ||g_0|| after the targets are reached ...
   double gradient_tolerance = 1e-6;
-  // ... or when an iteration lowers the energy by less than energy_tolerance * |E|.
+  // ... or when an iteration lowers the energy by less than energy_tolerance * |E| ...
   double energy_tolerance = 1e-10;
+  // ... or, once the targets are reached, when the Newton decrement -g.d of the step d just
+  // solved on a definite (exact or projected) Hessian is <= decrement_tolerance * |E|: the step
+  // is taken (with the line search; a full one is required) and ends the solve, without the
+  // confirming iteration the energy test needs. The decrement is twice the decrease the
+  // quadratic model predicts (Boyd & Vandenberghe, "Convex Optimization", Sec. 9.5.1), and what
+  // is left after a full step is far smaller, so this tolerance may be much looser than the
+  // energy one (1e-7 lands on the 1e-10 energy test's minimiser to ~1e-8 of the diagonal on the
+  // morph tests). 0: off (projected Newton only; the paper's mode ignores it).
+  double decrement_tolerance = 0.0;
   double cg_tolerance = 1e-4;        // relative residual of the inner CG solves
   double cg_reach_tolerance = 1e-2;  // the same while the handles are being carried
   int cg_max_iterations = 1000;
@@ -62,7 +71,7 @@ struct SolveResult {
   std::string message;
   int iterations = 0;
   int cg_iterations = 0;
-  int reach_iterations = 0;  // iterations spent carrying handles to their targets
+  int reach_iterations = 0;  // iterations until the targets were reached (1 when met at start)
   int exact_iterations = 0;  // iterations that used the exact (definite) Hessian
   double energy = 0.0;
   double handle_error = 0.0;
@@ -92,11 +101,39 @@ class Session {
   // positions, transform groups going on from the transforms they were heading for (their
   // `from` is ignored). Throws std::invalid_argument on other groups or bad targets.
   void setConstraints(const Constraints& constraints);
+  // New weights (#terms, finite, >= 0) for the objective's terms, the same tets and matrices:
+  // the next sample of a morph, E(x, t) = sum_k w_k(t) Psi(A(x_e) B_k). The pattern, colouring,
+  // constraint system and symbolic factorization or coarse space are kept; the convergence
+  // tests and the continuation restart from the current positions. Throws
+  // std::invalid_argument on another size or a bad value.
+  void setTermWeights(const std::vector<double>& weights);
+  // Moves the current iterate to X (#V by 3, flip-free, finite energy), e.g. a predictor
+  // x + dt tangent(...) cut at the flip bound. X is a new start, as if the session were bound
+  // from it: constrained points are carried from their positions in X to their targets (a
+  // predictor that moved them with their targets leaves nothing to carry), and pinned
+  // coordinates are held at their values in X (tangent() leaves them still). Restarts the
+  // continuation. Throws std::invalid_argument on bad X, leaving the session as it was.
+  void setPositions(const Points& X);
+  // Tangent v = dx/dt (#V by 3) of the path of minimisers x(t) through the current positions,
+  // for term weights moving at weight_rate (#terms, any sign) and the constrained points at
+  // target_rate (#points by 3, the constraints' point order: groups, then points; zero rows
+  // for static ones). Differentiating grad E(x(t), t) = 0 gives H v = -d(grad E)/dt, the
+  // Davidenko equation, whose Euler step x + dt v is the predictor of numerical continuation
+  // (Allgower & Georg, "Numerical Continuation Methods", Sec. 2.2). d(grad E)/dt is the gradient
+  // with the weights weight_rate (it is linear in them), and H the exact Hessian at the current
+  // positions when definite (the projected one otherwise), in the unknowns a Newton step
+  // moves, solved by the same linear solver. Pinned coordinates and fixed vertices not in a
+  // point have zero velocity. Reuses the Hessian last assembled when it is at the current
+  // positions and weights (a run that stopped on the gradient test), else assembles it once.
+  // Throws std::invalid_argument on bad sizes or an objective with a blend
+  // (Objective::setBlend), std::runtime_error when the linear solve fails.
+  Points tangent(const std::vector<double>& weight_rate, const Points& target_rate);
   // Iterates until converged, unreachable, cancelled, options.max_iterations since the last
-  // setConstraints, or `seconds` (0: options.time_limit_seconds per run): an iteration is not
+  // setConstraints, setTermWeights or setPositions, or `seconds` (0: options.time_limit_seconds per run): an iteration is not
   // started when the last one says it would end past the budget, but each run takes at least
   // one. Returns this run's figures (iterations, cg_iterations, seconds) with the current,
-  // flip-free positions; reach_iterations counts since setConstraints (0: not reached yet).
+  // flip-free positions; reach_iterations counts since setConstraints, setTermWeights or
+  // setPositions (0: not reached yet).
   SolveResult run(double seconds = 0.0);
   // The current iterate (#V by 3).
   const Points& positions() const;
