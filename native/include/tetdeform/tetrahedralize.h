@@ -13,6 +13,12 @@ struct TetrahedralizeOptions {
   bool preserve_surface = true;    // no Steiner points on the boundary: output vertices
                                    // 0..#V-1 are the input vertices in order
   double weld_tolerance = 0;       // vertices this close count as duplicates (refused)
+  // With quality > 0 and preserve_surface: interior vertices (Steiner points) in every tet whose
+  // four vertices are on the surface and which spans more than the surface triangles around
+  // it, such as tets across a thin part. A mesh bind holds the surface vertices, so such a tet
+  // keeps whatever shape the target surface gives its far-apart corners (a twisted bar turns it
+  // inside out) and no interior vertex can fix it.
+  bool interior_vertices = true;
 };
 
 struct TetrahedralizeResult {

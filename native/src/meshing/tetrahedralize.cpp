@@ -64,7 +64,8 @@ std::string switches(const Points& V, const TetrahedralizeOptions& opt) {
   return s.str();
 }
 
-// Copies the surface into TetGen's input; tetgenio frees the arrays in its destructor.
+// Copies the surface (its vertices first in V, #V by 3, then any interior points) into
+// TetGen's input; tetgenio frees the arrays in its destructor.
 void fillInput(const Points& V, const Triangles& F, tetgenio& in) {
   in.firstnumber = 0;
   in.numberofpoints = static_cast<int>(V.rows());
@@ -182,6 +183,42 @@ void runTetgen(const std::string& command, tetgenio& in, tetgenio& out) {
   delete m;
 }
 
+// An all-surface tet spans the interior when its longest edge exceeds this many times the
+// longest surface edge at its corners: the tets TetGen puts along a boundary edge or over a
+// boundary triangle stay below (about sqrt(3/2) on a grid), tets across a thin part above.
+constexpr double kSpanningRatio = 1.5;
+// Rounds of Steiner points; one or two suffice on the shapes tried (a thin twisted bar).
+constexpr int kInteriorRounds = 6;
+
+// Centroids (#S by 3) of the tets (#T by 4) of X (#N by 3) with all four vertices among the
+// first #V (the surface, faces F) that span the interior (kSpanningRatio).
+Points spanningCentroids(const Points& X, const Tets& T, const Triangles& F, Eigen::Index nv) {
+  std::vector<double> reach(nv, 0.0);  // longest surface edge at each surface vertex
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int a = 0; a < 3; ++a) {
+      const int i = F(f, a), j = F(f, (a + 1) % 3);
+      const double l = (X.row(i) - X.row(j)).norm();
+      reach[i] = std::max(reach[i], l);
+      reach[j] = std::max(reach[j], l);
+    }
+  std::vector<Vec3> centroids;
+  for (Eigen::Index t = 0; t < T.rows(); ++t) {
+    if ((T.row(t).array() >= nv).any()) continue;
+    double longest = 0.0, local = 0.0;
+    for (int a = 0; a < 4; ++a) {
+      local = std::max(local, reach[T(t, a)]);
+      for (int b = a + 1; b < 4; ++b)
+        longest = std::max(longest, (X.row(T(t, a)) - X.row(T(t, b))).norm());
+    }
+    if (longest > kSpanningRatio * local)
+      centroids.push_back(0.25 * (X.row(T(t, 0)) + X.row(T(t, 1)) + X.row(T(t, 2)) +
+                                  X.row(T(t, 3))).transpose());
+  }
+  Points C(centroids.size(), 3);
+  for (size_t i = 0; i < centroids.size(); ++i) C.row(i) = centroids[i].transpose();
+  return C;
+}
+
 TetrahedralizeResult readOutput(const tetgenio& out, int num_surface_vertices) {
   if (out.numberoftetrahedra == 0 || out.numberofcorners != 4)
     throw std::runtime_error("tetrahedralize: TetGen produced no tetrahedra");
@@ -240,10 +277,26 @@ TetrahedralizeResult tetrahedralize(const Points& V, const Triangles& F,
   const SurfaceReport report = checkSurface(V, F, opt.weld_tolerance, true);
   if (!report.ok()) throw std::invalid_argument(report.message());
 
-  tetgenio in, out;
-  fillInput(V, F, in);
-  runTetgen(switches(V, opt), in, out);
-  TetrahedralizeResult r = readOutput(out, static_cast<int>(V.rows()));
+  const std::string command = switches(V, opt);
+  // TetGen from the surface plus points, the surface vertices first.
+  const auto run = [&](const Points& points) {
+    tetgenio in, out;
+    fillInput(points, F, in);
+    runTetgen(command, in, out);
+    return readOutput(out, static_cast<int>(V.rows()));
+  };
+  TetrahedralizeResult r = run(V);
+  // Rounds: TetGen again from the surface, the interior vertices it made, and a Steiner point
+  // in each tet spanning the interior between surface vertices, until none is left.
+  for (int round = 0; opt.interior_vertices && opt.preserve_surface && opt.quality > 0 &&
+                      round < kInteriorRounds;
+       ++round) {
+    const Points extra = spanningCentroids(r.vertices, r.tets, F, V.rows());
+    if (extra.rows() == 0) break;
+    Points points(r.vertices.rows() + extra.rows(), 3);
+    points << r.vertices, extra;
+    r = run(points);
+  }
   checkOutput(V, r, opt.preserve_surface);
   meshing::orientTetsPositively(r.vertices, r.tets);
   return r;
