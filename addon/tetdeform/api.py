@@ -242,7 +242,11 @@ def tetrahedralize(V, F, quality=2.0, max_volume=0.0, max_relative_volume=0.0, t
 
     quality bounds the radius-edge ratio (0: no refinement); max_volume bounds tet volumes
     (absolute), max_relative_volume as a fraction of the bounding box (0: no bound). No Steiner
-    points are put on the surface, so vertex i of the result is vertex i of V.
+    points are put on the surface, so vertex i of the result is vertex i of V. With quality > 0,
+    tets whose four vertices are all on the surface and which span more than the surface
+    triangles around them (across a thin part) get interior vertices too: a mesh bind holds the
+    surface, and such a tet would keep whatever shape a target surface gives its far-apart
+    corners (compatible_state could not fill a twisted bar).
 
     TetGen runs in a child process (mesher.py): a crash or hang in it raises RuntimeError here.
     time_limit: seconds it may take (None: mesher.DEFAULT_TIME_LIMIT, 120); cancel: a

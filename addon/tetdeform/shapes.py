@@ -40,6 +40,13 @@ def tet_state(mesh, embedding, surface, label, metric="lsd"):
         fit = api.fit_cage(mesh, embedding, surface, metric=metric)
         return fit.positions, np.asarray(fit.residual)
     except ValueError as error:
+        if len(getattr(error, "held_tets", ())):
+            # A bind made before Bind added interior vertices across thin parts, or one whose
+            # thin parts this shape folds within a tet of surface vertices.
+            raise operators.UserError(
+                f"No flip-free tets fill {label}: {error}. Press Bind again (Bind now puts "
+                "interior vertices into tets spanning a thin part; if that is not enough, lower "
+                "Max Volume first). Nothing was changed") from None
         raise operators.UserError(f"No flip-free tets fill {label}: {error}. Does the shape "
                                   "intersect itself? Nothing was changed") from None
 

@@ -32,8 +32,8 @@ std::string untangleFailure(const TetMesh& mesh, const UntangleResult& u,
     return invertedMessage(mesh, u.held_inverted) +
            ": all four vertices of each are on the surface, held where the target puts them, "
            "and there the tet is inverted or flat; only interior vertices move, so these tets "
-           "have no flip-free fill: the mesh needs interior vertices there (tetrahedralize with "
-           "interior_vertices on, the default, or a smaller volume bound)";
+           "have no flip-free fill: the mesh needs interior vertices there (tetrahedralize it "
+           "again, which adds them across thin parts, or with a smaller volume bound)";
   std::string why;
   if (u.stop == UntangleStop::Stagnated)
     why = "the untangler stagnated (no fewer inverted tets and no larger min det J in " +
