@@ -1073,7 +1073,7 @@ def morph_sequence(mesh, states, samples, anchors=None, progress=None, cancel=No
     first, up to max_samples samples in all (result.crossfade says what was met).
     progress(i, n) after each solve may return False to stop. A sample that cannot be reached
     flip-free ends the sequence with a status naming it; the samples before it are kept.
-    Returns MorphResult."""
+    options: solver options. Returns MorphResult."""
     states = _states(mesh, states)
     if len(states) < 2:
         raise ValueError("a morph needs at least two states")

@@ -141,6 +141,7 @@ void bindOptions(py::module_& m) {
       .def_readwrite("max_iterations", &SolverOptions::max_iterations)
       .def_readwrite("gradient_tolerance", &SolverOptions::gradient_tolerance)
       .def_readwrite("energy_tolerance", &SolverOptions::energy_tolerance)
+      .def_readwrite("decrement_tolerance", &SolverOptions::decrement_tolerance)
       .def_readwrite("cg_tolerance", &SolverOptions::cg_tolerance)
       .def_readwrite("cg_max_iterations", &SolverOptions::cg_max_iterations)
       .def_readwrite("armijo", &SolverOptions::armijo)

@@ -5,11 +5,13 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <stdexcept>
 
 #include "tetdeform/constraints.h"
 #include "tetdeform/flip_bound.h"
+#include "tetdeform/solver.h"
 
 namespace tetdeform {
 
@@ -156,6 +158,27 @@ std::vector<CoordinatePin> rigidPins(const Points& X) {
 
 namespace {
 
+// |det| of the 3x3 system by which the pins' b and c coordinates hold the rotations about a, over
+// |b - a|^2 |c - a| (rigidPins' layout: a three pins, b two, c one).
+double pinDeterminant(const Points& X, const std::vector<CoordinatePin>& pins) {
+  const Vec3 xa = X.row(pins[0].vertex).transpose();
+  const Vec3 rb = X.row(pins[3].vertex).transpose() - xa, rc = X.row(pins[5].vertex).transpose() - xa;
+  Mat3 R;
+  R.row(0) = rb.cross(Vec3::Unit(pins[3].axis)).transpose();
+  R.row(1) = rb.cross(Vec3::Unit(pins[4].axis)).transpose();
+  R.row(2) = rc.cross(Vec3::Unit(pins[5].axis)).transpose();
+  return std::abs(R.determinant()) / std::max(rb.squaredNorm() * rc.norm(), 1e-300);
+}
+
+}  // namespace
+
+double pinConditioning(const Points& X, const std::vector<CoordinatePin>& pins) {
+  if (pins.size() != 6) return 0.0;
+  return pinDeterminant(X, pins) / std::max(pinDeterminant(X, rigidPins(X)), 1e-300);
+}
+
+namespace {
+
 Vec3 centroid(const Points& Y, const std::vector<double>& w) {
   Vec3 c = Vec3::Zero();
   double W = 0.0;
@@ -268,6 +291,7 @@ class Morph {
       : mesh_(mesh), states_(states), anchors_(anchors), opt_(opt), progress_(progress),
         weights_(vertexVolumes(mesh)) {
     for (size_t k = 0; k < states.size(); ++k) per_state_.push_back(stateTerms(mesh, states[k], k));
+    segments_.resize(states.size() - 1);
   }
 
   // Solves the requested samples (sorted, checked) and refines; fills out.
@@ -314,25 +338,122 @@ class Morph {
   static bool isState(double s) { return s == std::floor(s); }
   bool ok() const { return status_ == Status::Converged; }
 
-  // The blend of segment at t from start; unanchored, placed by its best rigid fit onto `onto`.
-  SolveResult solveAt(int segment, double t, const Points& start, const Points& onto) {
-    std::vector<double> w(states_.size(), 0.0);
-    w[segment] = 1.0 - t;
-    w[segment + 1] = t;
-    SolveResult r = solveBlend(mesh_, blendTerms(per_state_, w), states_, w, anchors_, start,
-                               opt_, false);
+  // A segment's solver: one Session over the terms of both its states, kept across its blends
+  // (the Hessian pattern, colouring, symbolic factorization or coarse space are built once).
+  struct Segment {
+    std::vector<Term> terms;  // state i's terms, then state i + 1's, each state at weight 1
+    std::vector<CoordinatePin> pins;
+    std::unique_ptr<Session> session;
+    double t = 0.0;  // the blend the session is at
+  };
+
+  // The term weights of segment i's blend at t: (1 - t) and t on each state's terms.
+  std::vector<double> termWeights(int i, double t) {
+    const std::vector<Term>& terms = segment(i).terms;
+    std::vector<double> w(terms.size());
+    const size_t half = terms.size() / 2;
+    for (size_t k = 0; k < terms.size(); ++k) w[k] = (k < half ? 1.0 - t : t) * terms[k].weight;
+    return w;
+  }
+
+  Segment& segment(int i) {
+    Segment& s = segments_[i];
+    if (s.terms.empty()) {
+      s.terms = per_state_[i];
+      s.terms.insert(s.terms.end(), per_state_[i + 1].begin(), per_state_[i + 1].end());
+    }
+    return s;
+  }
+
+  // The energy of segment i's blend at t at X (#V by 3).
+  double blendEnergy(int i, double t, const Points& X) {
+    std::vector<Term> terms = segment(i).terms;
+    const std::vector<double> w = termWeights(i, t);
+    for (size_t k = 0; k < terms.size(); ++k) terms[k].weight = w[k];
+    return Objective(mesh_, std::move(terms), opt_.metric, opt_.volume_stiffness).energy(X);
+  }
+
+  // Anchors at the blend of their positions at t, or the rigid pins.
+  Constraints constraints(int i, double t, const std::vector<CoordinatePin>& pins) const {
+    Constraints c;
+    if (anchors_.empty()) {
+      c.addCoordinatePins(pins);
+    } else {
+      Points targets(anchors_.size(), 3);
+      for (size_t k = 0; k < anchors_.size(); ++k)
+        targets.row(k) = (1.0 - t) * states_[i].row(anchors_[k]) + t * states_[i + 1].row(anchors_[k]);
+      c.addHandle(anchors_, targets);
+    }
+    return c;
+  }
+
+  // Puts segment i's session at the blend t and the start (#V by 3, flip-free). A new session
+  // is bound when the pins of the last would be ill conditioned there: they hold coordinates,
+  // and a part that turns far can make them stop holding a rotation.
+  void place(int i, double t, const Points& start) {
+    Segment& s = segment(i);
+    if (!s.session || (anchors_.empty() && pinConditioning(start, s.pins) < 0.5)) {
+      std::vector<Term> terms = s.terms;
+      const std::vector<double> w = termWeights(i, t);
+      for (size_t k = 0; k < terms.size(); ++k) terms[k].weight = w[k];
+      s.pins = anchors_.empty() ? rigidPins(start) : std::vector<CoordinatePin>{};
+      s.session = std::make_unique<Session>(
+          Objective(mesh_, std::move(terms), opt_.metric, opt_.volume_stiffness),
+          constraints(i, t, s.pins), start, opt_.solver);
+    } else {
+      s.session->setTermWeights(termWeights(i, t));
+      if (!anchors_.empty()) s.session->setConstraints(constraints(i, t, s.pins));
+      s.session->setPositions(start);
+    }
+    s.t = t;
+  }
+
+  // The blend of segment i at t solved from start (predicted: along the tangent); unanchored,
+  // placed by its best rigid fit onto `onto`.
+  SolveResult solveFrom(int i, double t, const Points& start, const Points& onto, bool predicted) {
+    SolveResult r;
+    try {
+      place(i, t, start);
+    } catch (const std::invalid_argument& e) {
+      r.positions = start;
+      r.message = e.what();
+      return r;  // InvalidInput
+    }
+    Session& session = *segments_[i].session;
+    session.setDecrementTolerance(predicted && opt_.predictor ? opt_.predicted_decrement
+                                                              : opt_.solver.decrement_tolerance);
+    r = session.run();
     if (usable(r) && anchors_.empty())
       r.positions = transformed(r.positions, rigidFit(r.positions, onto, weights_));
     return r;
   }
 
-  // The energy of the blend of segment at t at X.
-  double blendEnergy(int segment, double t, const Points& X) const {
-    std::vector<double> w(states_.size(), 0.0);
-    w[segment] = 1.0 - t;
-    w[segment + 1] = t;
-    return Objective(mesh_, blendTerms(per_state_, w), opt_.metric, opt_.volume_stiffness)
-        .energy(X);
+  // The start for segment i's blend at t from its session's solution X at s.t, with tangent v
+  // there (Session::tangent): the quadratic through the solution before (`before`, at
+  // before_t, in the session's placement) with X and v there, or without it the Euler step
+  // X + (t - s.t) v; cut at the flip bound.
+  Points predict(int i, double t, const Points* before, double before_t) {
+    Segment& s = segments_[i];
+    const Points& X = s.session->positions();
+    if (!opt_.predictor) return X;
+    std::vector<double> rate = termWeights(i, 1.0);
+    for (size_t k = 0; k < rate.size() / 2; ++k) rate[k] = -s.terms[k].weight;
+    Points target_rate(anchors_.size(), 3);
+    for (size_t k = 0; k < anchors_.size(); ++k)
+      target_rate.row(k) = states_[i + 1].row(anchors_[k]) - states_[i].row(anchors_[k]);
+    const double h = t - s.t;
+    Points D;
+    try {
+      D = h * s.session->tangent(rate, target_rate);
+    } catch (const std::runtime_error&) {  // the linear solve failed: no prediction
+      return X;
+    }
+    if (before) {  // X(s.t - g) = X - g v + g^2 c gives the curvature c
+      const double g = s.t - before_t;
+      D += (h * h / (g * g)) * (*before - X + (g / h) * D);
+    }
+    const double safety = opt_.solver.flip_safety;
+    return X + std::min(1.0, safety * flipBound(X, D, mesh_.tets(), 1.0 / safety)) * D;
   }
 
   // False (and the status set) when the solve failed or the user cancelled.
@@ -359,37 +480,44 @@ class Morph {
     return true;
   }
 
-  // The in-betweens ts (ascending, in (0, 1) of segment) by continuation from its start state,
-  // each from the one before, predicted by linear extrapolation cut at the flip bound.
+  // The in-betweens s_values (ascending, inside segment) by continuation from its start state,
+  // each predicted from the one before along the tangent.
   void continueSegment(int segment, const std::vector<double>& s_values) {
     const size_t first = out_.size();
-    std::vector<std::pair<double, Points>> history = {{0.0, states_[segment]}};
+    try {  // the start state is the blend's minimiser at t = 0: nothing to solve
+      place(segment, 0.0, states_[segment]);
+    } catch (const std::invalid_argument& e) {
+      status_ = Status::InvalidInput;
+      message_ = e.what();
+      return;
+    }
+    const Points* before = &states_[segment];  // the last sample, placed
+    Points previous;  // the solution before the session's, in its placement, and its t
+    double previous_t = -1.0;
+    auto next = [&](double t) {
+      Points start = predict(segment, t, previous_t >= 0.0 ? &previous : nullptr, previous_t);
+      // A long step can predict into another basin: then start from the solution itself.
+      const Points& X = segments_[segment].session->positions();
+      if (!(blendEnergy(segment, t, start) < blendEnergy(segment, t, X))) start = X;
+      previous = X;
+      previous_t = segments_[segment].t;
+      return start;
+    };
     for (double s : s_values) {
-      const double t = s - segment;
-      const Points& X1 = history.back().second;
-      Points start = X1;
-      if (opt_.predictor && history.size() == 2) {
-        const auto& [t0, X0] = history.front();
-        const Points D = (t - history.back().first) / (history.back().first - t0) * (X1 - X0);
-        const double alpha =
-            std::min(1.0, opt_.solver.flip_safety *
-                              flipBound(X1, D, mesh_.tets(), 1.0 / opt_.solver.flip_safety));
-        const Points guess = X1 + alpha * D;
-        if (blendEnergy(segment, t, guess) < blendEnergy(segment, t, X1)) start = guess;
+      SolveResult r = solveFrom(segment, s - segment, next(s - segment), *before, true);
+      if (!accept(r, s)) {
+        if (usable(r)) out_.push_back({s, r.positions, std::move(r)});
+        return;  // the samples before stay in the segment start's placement
       }
-      SolveResult r = solveAt(segment, t, start, X1);
-      const bool reached = accept(r, s);
-      if (!usable(r)) return;  // the samples before stay in the segment start's placement
       Points X = r.positions;
-      out_.push_back({s, X, std::move(r)});
-      history.emplace_back(t, std::move(X));
-      if (history.size() > 2) history.erase(history.begin());
-      if (!reached) return;
+      out_.push_back({s, std::move(X), std::move(r)});
+      before = &out_.back().X;
     }
     if (!anchors_.empty()) return;
     // The segment's end, placed the same way, and the rigid motion G from it onto the end state:
     // each sample takes its share t of G (slerp about the end's centroid).
-    const SolveResult end = solveAt(segment, 1.0, history.back().second, history.back().second);
+    const Points placed_last = *before;
+    const SolveResult end = solveFrom(segment, 1.0, next(1.0), placed_last, true);
     if (!usable(end)) {
       accept(end, segment + 1.0);
       return;
@@ -397,13 +525,15 @@ class Morph {
     const Mat4 G = rigidFit(end.positions, states_[segment + 1], weights_);
     const Vec3 c = centroid(end.positions, weights_);
     for (size_t j = first; j < out_.size(); ++j)
-      out_[j].X = transformed(out_[j].X, interpolateTransform(Mat4::Identity(), G, out_[j].s - segment, c));
+      out_[j].X = transformed(out_[j].X,
+                              interpolateTransform(Mat4::Identity(), G, out_[j].s - segment, c));
     out_.back().result.total_seconds += end.total_seconds;
   }
 
   // A gap between neighbouring samples a and b (indices into out_) with its middle solved.
   struct Gap {
     double score;  // worst figure over the tolerance (> 1: misses); inverted tets: +inf
+    double width;  // b's sample value less a's
     int a;
     Sample middle;
     CrossfadeError error;
@@ -416,16 +546,17 @@ class Morph {
     const int segment = segmentOf(A.s);
     const double t = s - segment;
     const Points C = 0.5 * (A.X + B.X);
-    // The crossfade is the better start when it is flip-free and lower.
-    const Points* start = &A.X;
-    if (crossfadeError(mesh_, C, A.X).inverted == 0 &&
-        blendEnergy(segment, t, C) < blendEnergy(segment, t, A.X))
-      start = &C;
-    SolveResult r = solveAt(segment, t, *start, C);
+    // The crossfade is the nearer start (the middle of the chord) unless it inverts a tet or
+    // lies higher than the sample (a chord across a far turn collapses the shape).
+    const Points& start = crossfadeError(mesh_, C, A.X).inverted == 0 &&
+                                  blendEnergy(segment, t, C) < blendEnergy(segment, t, A.X)
+                              ? C
+                              : A.X;
+    SolveResult r = solveFrom(segment, t, start, C, false);
     ++checks_;
     if (!accept(r, s)) return std::nullopt;
     const CrossfadeError error = crossfadeError(mesh_, C, r.positions);
-    Gap g{0.0, a, {s, r.positions, std::move(r)}, error};
+    Gap g{0.0, B.s - A.s, a, {s, r.positions, std::move(r)}, error};
     const double tol = opt_.crossfade_tolerance;
     g.score = g.error.inverted ? std::numeric_limits<double>::infinity()
                                : std::max(g.error.tet, g.error.volume) / tol;
@@ -442,14 +573,15 @@ class Morph {
       if (!g) return;
       gaps.push_back(std::move(*g));
     }
-    while (true) {
-      auto worst = std::max_element(gaps.begin(), gaps.end(),
-                                    [](const Gap& x, const Gap& y) { return x.score < y.score; });
-      if (worst == gaps.end() || worst->score <= 1.0) break;
-      if (static_cast<int>(out_.size()) >= opt_.max_samples) {
-        out.crossfade_met = false;
-        break;
-      }
+    // A gap this narrow that still misses is not a chord to shorten: the path of minimisers
+    // jumps there (another branch), and halving it again would only pile up samples.
+    constexpr double kNarrowest = 1.0 / 4096.0;
+    auto splittable = [&](const Gap& g) { return g.score > 1.0 && g.width > kNarrowest; };
+    while (static_cast<int>(out_.size()) < opt_.max_samples) {
+      auto worst = gaps.end();
+      for (auto g = gaps.begin(); g != gaps.end(); ++g)
+        if (splittable(*g) && (worst == gaps.end() || g->score > worst->score)) worst = g;
+      if (worst == gaps.end()) break;
       // Insert the middle after sample a; indices past it shift by one.
       const int a = worst->a;
       out_.insert(out_.begin() + a + 1, std::move(worst->middle));
@@ -463,6 +595,7 @@ class Morph {
       }
     }
     for (const Gap& g : gaps) {
+      if (g.score > 1.0) out.crossfade_met = false;
       out.crossfade.tet = std::max(out.crossfade.tet, g.error.tet);
       out.crossfade.volume = std::max(out.crossfade.volume, g.error.volume);
       out.crossfade.inverted = std::max(out.crossfade.inverted, g.error.inverted);
@@ -477,6 +610,7 @@ class Morph {
   const std::function<bool(int, int)>& progress_;
   const std::vector<double> weights_;  // vertex volumes: the rigid fits' weights
   std::vector<std::vector<Term>> per_state_;
+  std::vector<Segment> segments_;
   std::vector<Sample> out_;
   Status status_ = Status::Converged;
   std::string message_;

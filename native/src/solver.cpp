@@ -528,9 +528,11 @@ SolveResult Session::State::run(double limit, Clock::time_point t0, bool at_leas
     if (nw) alpha = std::min(alpha, opt.flip_safety * obj.blendBound(dw, 1.0 / opt.flip_safety));
     double E_new = std::numeric_limits<double>::infinity();
     const double slope = g.dot(d) + (nw ? blend.gradient.dot(dw) : 0.0);
-    // The Newton decrement -slope on a definite Hessian: below the tolerance, this step is the
-    // last one (options.decrement_tolerance).
-    const bool last_step = reached && descent && !paper && opt.decrement_tolerance > 0.0 &&
+    // The Newton decrement -slope on the exact, definite Hessian: below the tolerance, this
+    // step is the last one (options.decrement_tolerance). The projected Hessian overstates the
+    // curvature where the exact one is soft, so its decrement understates what is left (a
+    // blend started far from its minimiser stopped 0.02 short that way).
+    const bool last_step = reached && descent && used_exact && opt.decrement_tolerance > 0.0 &&
                            -slope <= opt.decrement_tolerance * std::max(std::abs(E), 1e-300);
     int backtracks = 0;
     for (; backtracks < 60; ++backtracks, alpha *= opt.backtrack) {
@@ -664,6 +666,12 @@ void Session::setPositions(const Points& X) {
   s.X = X;
   s.assembled = false;
   setConstraints(*s.constraints);  // the paths start from X
+}
+
+void Session::setDecrementTolerance(double tolerance) {
+  if (!(tolerance >= 0.0) || !std::isfinite(tolerance))
+    throw std::invalid_argument("setDecrementTolerance: the tolerance must be finite and >= 0");
+  state_->opt.decrement_tolerance = tolerance;
 }
 
 Points Session::State::tangent(const std::vector<double>& weight_rate, const Points& target_rate) {

@@ -45,6 +45,10 @@ Points blendPositions(const std::vector<Points>& states, const std::vector<doubl
 // axes chosen for the best-conditioned elimination of the three rotations.
 std::vector<CoordinatePin> rigidPins(const Points& X);
 
+// How well pins (rigidPins' layout) still hold the rotations at X (#V by 3): the
+// conditioning of their elimination against that of rigidPins(X), in [0, 1] up to rounding.
+double pinConditioning(const Points& X, const std::vector<CoordinatePin>& pins);
+
 // Moves X (#V by 3) rigidly onto the blend of states (each #V by 3) with weights: the centroid
 // to the blend of the states' centroids, the rotation to the weighted quaternion mean of the
 // best-fit rotations onto each state (Kabsch, vertex v weighted by vertex_weights[v]). Each
@@ -64,8 +68,15 @@ struct InterpolationOptions {
   Metric metric = Metric::LSD;
   double volume_stiffness = 0.0;  // kappa of every term (Objective): kappa (log det J)^2
   SolverOptions solver;
-  // Start each sample from a linear extrapolation of the two before it, cut at the flip bound.
+  // morphSequence: start each sample of the continuation from the quadratic through the two
+  // before it with the tangent of the path of minimisers (Session::tangent), cut at the flip
+  // bound; such a sample then stops on the Newton decrement at predicted_decrement (positions
+  // within about 2e-5 of the diagonal of a 1e-13 solve on the twisted bars of the tests, in
+  // about two Newton iterations). The decrement is no test for a start far from the minimiser
+  // (a slender bar's blend from rest stopped 0.02 short at 1e-7): the other solves keep
+  // solver.decrement_tolerance.
   bool predictor = true;
+  double predicted_decrement = 1e-7;
   // morphSequence: > 0 checks the crossfade of every gap between neighbouring samples at its
   // middle (CrossfadeError) and inserts the blend solved there as a sample where any figure
   // exceeds this relative tolerance, worst gap first, up to max_samples samples in all.

@@ -36,7 +36,7 @@ struct SolverOptions {
   // ... or when an iteration lowers the energy by less than energy_tolerance * |E| ...
   double energy_tolerance = 1e-10;
   // ... or, once the targets are reached, when the Newton decrement -g.d of the step d just
-  // solved on a definite (exact or projected) Hessian is <= decrement_tolerance * |E|: the step
+  // solved on the exact Hessian, definite, is <= decrement_tolerance * |E|: the step
   // is taken (with the line search; a full one is required) and ends the solve, without the
   // confirming iteration the energy test needs. The decrement is twice the decrease the
   // quadratic model predicts (Boyd & Vandenberghe, "Convex Optimization", Sec. 9.5.1), and what
@@ -114,6 +114,9 @@ class Session {
   // coordinates are held at their values in X (tangent() leaves them still). Restarts the
   // continuation. Throws std::invalid_argument on bad X, leaving the session as it was.
   void setPositions(const Points& X);
+  // options.decrement_tolerance from the next run() on: a start predicted close to the minimiser
+  // may stop on the decrement, one from farther should not (see SolverOptions).
+  void setDecrementTolerance(double tolerance);
   // Tangent v = dx/dt (#V by 3) of the path of minimisers x(t) through the current positions,
   // for term weights moving at weight_rate (#terms, any sign) and the constrained points at
   // target_rate (#points by 3, the constraints' point order: groups, then points; zero rows
