@@ -22,6 +22,7 @@ animation_io, morph, morph_bake, shapes = (addon.animation_io, addon.morph, addo
 NAME = morph.DEFAULT_NAME
 PREFIX = morph_bake.bake_prefix(NAME)
 FRAMES = list(range(1, 13))
+TWIST_DEGREES = 120
 TMP = tempfile.mkdtemp(prefix="tetdeform_morph_bake_")
 # The bake and the reference solve the same samples, unless the bake adds some between (then
 # both converge to the same minimum from different starts): relative to the bar's length.
@@ -29,15 +30,18 @@ TOLERANCE = 1e-5
 
 
 def morphed_bar():
-    """The bar (3 x 3 x 18 cubes, 1 x 1 x 6) with a 120 degree twist key, bound as a mesh."""
+    """The bar (3 x 3 x 18 cubes, 1 x 1 x 6) with a 120 degree twist key, bound as a mesh, its
+    bottom anchored in the morph."""
     scene.clear_scene()
     bpy.ops.mesh.tetdeform_bar_add(cells=(3, 3, 18), size=(1.0, 1.0, 6.0))
     bar = bpy.context.active_object
+    scene.vertex_group(bar, "Bottom", lambda co: co.z < 1e-4)
     scene.bind(bar, 'TETRAHEDRALIZE', quality=2.0, max_volume=0.002)
-    twist = scene.simple_deform_key(bar, 'TWIST', 120)
+    twist = scene.simple_deform_key(bar, 'TWIST', TWIST_DEGREES)
     target = bar.tetdeform_morph.targets.add()
     target.shape_key = twist
     bar.tetdeform_morph.inbetweens = 3
+    bar.tetdeform_morph.anchor_group = "Bottom"  # which the twist leaves in place
     scene.activate(bar)
     bpy.context.scene.frame_start, bpy.context.scene.frame_end = FRAMES[0], FRAMES[-1]
     return bar, twist
@@ -78,12 +82,14 @@ class Reference:
                                       "the twist")
         self.states = [self.mesh.vertices.copy(), twisted]
         self.volumes = [tet_volume(self.mesh, s) for s in self.states]
+        self.anchors = support.helpers.vertex_group_members(bar, "Bottom")
 
-    def solve(self, values, before=()):
+    def solve(self, values, before=(), anchored=True):
         """Per value, the solved tet positions (solve frame), the sequence going through the
         samples `before` too; every sample flip-free."""
         distinct = np.unique(np.concatenate([values, before]))
-        sequence = addon.morph_sequence(self.mesh, self.states, distinct)
+        sequence = addon.morph_sequence(self.mesh, self.states, distinct,
+                                        anchors=self.anchors if anchored else None)
         check(len(sequence.positions) == len(distinct)
               and all(s["inverted"] == 0 for s in sequence.stats),
               f"td.morph_sequence solved {len(distinct)} slider values, 0 inverted tets")
@@ -101,14 +107,21 @@ def tet_volume(mesh, X):
 def plays(bar, reference, values, expected, what):
     """Frame by frame: the evaluated mesh is the solve at the frame's value (a); the bound
     tets with the baked surface and the solved interior have none inverted (b); their volume
-    is within 1% of the blend of the shapes' volumes (c)."""
+    is within 1% of the blend of the shapes' volumes (c); and nothing jumps from frame to
+    frame."""
     length = np.ptp(reference.rest, axis=0).max()
     count = len(reference.rest)
-    worst, worst_volume, min_det = 0.0, 0.0, np.inf
+    worst, worst_volume, min_det, pop = 0.0, 0.0, np.inf, 0.0
+    # The top corners turn fastest: by the twist times their distance from the axis.
+    speed = np.radians(TWIST_DEGREES) * np.linalg.norm(reference.rest[:, :2], axis=1).max()
+    before = None
     for frame, value, tets in zip(FRAMES, values, expected):
         bpy.context.scene.frame_set(frame)
         shown = animation_io.evaluated_positions(bpy.context, bar)
         worst = max(worst, np.abs(shown - reference.object_points(tets)).max() / length)
+        if before is not None and value > before[0]:
+            pop = max(pop, np.abs(shown - before[1]).max() / (speed * (value - before[0])))
+        before = value, shown
         baked = tets.copy()
         baked[:count] = reference.frame.points(shown)
         quality = addon.metrics(reference.mesh, baked)
@@ -120,6 +133,10 @@ def plays(bar, reference, values, expected, what):
                              f"slider's value (worst {worst:.2e} of the bar's length)")
     check(min_det > 0, f"{what}: 0 inverted tets on every frame (min det J {min_det:.3f})")
     check(worst_volume < 0.01, f"{what}: volume within {worst_volume:.3%} of the blend (< 1%)")
+    if np.ptp(values) > 0:
+        check(pop < 1.5, f"{what}: no frame jumps (the largest move between frames is "
+                         f"{pop:.2f} times what turning the top corner by the slider's step "
+                         "takes)")
     bpy.context.scene.frame_set(FRAMES[0])
 
 
@@ -200,6 +217,38 @@ def bake_to_point_cache(bar, reference, values, expected):
     plays(bar, reference, values, expected, "point cache")
 
 
+class Labels:
+    """A stand-in layout that keeps the labels a panel draws (test_ui checks the rest)."""
+
+    def __init__(self):
+        self.labels = []
+        self.use_property_split = self.use_property_decorate = False
+
+    def label(self, text="", **_kwargs):
+        self.labels.append(text)
+
+    def _any(self, *_args, **_kwargs):
+        return self
+
+    row = column = grid_flow = prop = operator = _any
+
+
+def panel_labels():
+    panel = type("Drawn", (), {"layout": Labels()})()
+    morph_bake.VIEW3D_PT_tetdeform_morph_bake.draw(panel, bpy.context)
+    return panel.layout.labels
+
+
+def morph_again(bar):
+    print("morph bake: Morph again while baked: its new in-betweens are on, the panel says so")
+    check(not any("In-betweens on" in text for text in panel_labels()), "no warning while baked")
+    bpy.ops.object.tetdeform_morph()
+    check(not any(inbetweens_muted(bar)) and morph_bake.is_baked(bar, NAME),
+          "the new in-betweens are on, the bake is still there")
+    check(any("In-betweens on" in text for text in panel_labels()),
+          "the Bake Morph panel warns that they add to the bake")
+
+
 def cancelled(bar):
     print("morph bake: Esc (a cancelled job) changes nothing")
     bpy.context.scene.frame_set(4)
@@ -235,13 +284,23 @@ def constant_slider(bar, reference):
     # evenly through 0.2 and 0.4.
     stepped = reference.solve(values, before=[0.0, 0.2, 0.4])
     plays(bar, reference, values, stepped, "constant slider")
-    # Unanchored, where an in-between sits (the gauge carried from sample to sample) depends on
-    # the samples before it: solved at once, 0.6 differs by a rigid motion alone.
     direct = reference.solve(values[:1])[0]
+    check(np.abs(direct - stepped[0]).max() < 1e-5, "anchored, solving 0.6 at once gives the "
+                                                     "same shape")
+    bpy.ops.object.tetdeform_morph_bake_clear()
+    print("morph bake: unanchored, the same")
+    bar.tetdeform_morph.anchor_group = ""
+    bpy.ops.object.tetdeform_morph_bake()
+    stepped = reference.solve(values, before=[0.0, 0.2, 0.4], anchored=False)
+    plays(bar, reference, values, stepped, "unanchored")
+    # Where an unanchored in-between sits (the gauge carried from sample to sample) depends on
+    # the samples before it: solved at once, 0.6 differs by a rigid motion alone.
+    direct = reference.solve(values[:1], anchored=False)[0]
     moved = np.abs(direct - stepped[0]).max()
     shape = np.abs(best_fit(direct, stepped[0]) - stepped[0]).max()
     check(shape < 1e-6, f"solved at once, 0.6 differs by a rigid motion ({moved:.1e}; "
                         f"{shape:.1e} after a best fit)")
+    bar.tetdeform_morph.anchor_group = "Bottom"
     bpy.ops.object.tetdeform_morph_bake_clear()
 
 
@@ -292,6 +351,7 @@ bake_to_keys(bar, reference, values, expected)
 rebake_replaces(bar, reference, values, expected)
 bake_to_point_cache(bar, reference, values, expected)
 cancelled(bar)
+morph_again(bar)
 clear_restores(bar, shown)
 constant_slider(bar, reference)
 errors(bar)

@@ -1,8 +1,8 @@
 """Live editing and Solve in a real Blender window (Xvfb), driven by simulated input as a user
 would: Ctrl+Alt+L starts Live, G and mouse moves drag the handle Empty (the key must follow
 during the drag), R turns it, Esc leaves Live (one finished operator, the settled shape equal to
-a fresh solve); the Solve operator runs modally and Esc cancels it with the mesh unchanged.
-Writes the README screenshots into the folder given by --shots.
+a fresh solve); the Solve operator runs modally and Esc cancels it with the mesh unchanged;
+Bake Morph runs modally, counting the frames in the status bar, and Esc cancels it. Writes the README screenshots into the folder given by --shots.
 
 Run by tests/gui/run.sh:  xvfb-run ... blender --factory-startup --enable-event-simulate
     --python tests/gui/test_live_gui.py -- --repo R [--shots DIR]
@@ -237,7 +237,57 @@ def steps():
                                                                 "nothing")
     last = bpy.context.window_manager.operators[-1].bl_idname
     check(last != "OBJECT_OT_tetdeform_solve", f"Solve did not finish (last operator {last})")
+    yield from bake_morph(bar, x, y)
     print("test_live_gui: all passed")
+
+
+def finished_bakes():
+    return sum(o.bl_idname == "OBJECT_OT_tetdeform_morph_bake"
+               for o in bpy.context.window_manager.operators)
+
+
+def bake_morph(bar, x, y):
+    """Bake Morph pressed like the button: modal, the status bar following the frames; Esc
+    cancels it with nothing changed; pressed again it bakes the range."""
+    print("gui: Bake Morph runs modally, the status bar counts the frames, Esc cancels it")
+    scene.bind(bar, 'TETRAHEDRALIZE', quality=2.0, max_volume=0.0005)
+    twist = scene.simple_deform_key(bar, 'TWIST', 90.0)
+    bar.tetdeform_morph.targets.add().shape_key = twist
+    scene.activate(bar)
+    bpy.ops.object.tetdeform_morph()
+    name = bar.tetdeform_morph.name
+    for frame, value in ((1, 0.0), (200, 1.0)):
+        bar[name] = value
+        bar.keyframe_insert(f'["{name}"]', frame=frame)
+    bpy.context.scene.frame_start, bpy.context.scene.frame_end = 1, 200
+    statuses = []
+    run_class = addon.morph_bake.MorphBakeRun
+    status = run_class.status
+    run_class.status = lambda run: statuses.append(status(run)) or statuses[-1]
+    before = bar.data.shape_keys.key_blocks.keys()
+    with override():
+        result = bpy.ops.object.tetdeform_morph_bake('INVOKE_DEFAULT')
+    check(result == {'RUNNING_MODAL'}, "Bake Morph runs modally")
+    yield from wait_until(lambda: len(set(statuses)) > 2, "the status to move on")
+    press('ESC', x, y)
+    yield 0.5
+    check(statuses[0] == "frame 1 of 200" and len(set(statuses)) > 2,
+          f"the status bar said '{statuses[0]}', then '{statuses[-1]}'")
+    check(bar.data.shape_keys.key_blocks.keys() == before, "the cancelled bake wrote nothing")
+    check(finished_bakes() == 0, "it did not finish")
+    run_class.status = status
+    bpy.context.scene.frame_end = 48
+    started = time.monotonic()
+    with override():
+        bpy.ops.object.tetdeform_morph_bake('INVOKE_DEFAULT')
+    yield from wait_until(lambda: finished_bakes() == 1, "Bake Morph to finish", 120.0)
+    pressed = time.monotonic() - started
+    names = addon.animation_io.owned_keys(bar, addon.morph_bake.bake_prefix(name))
+    check(len(names) == 48, f"pressed again, it baked 48 frames in {pressed:.2f} s")
+    started = time.monotonic()
+    bpy.ops.object.tetdeform_morph_bake()
+    print(f"  the same bake run synchronously (as in blender -b): "
+          f"{time.monotonic() - started:.2f} s")
 
 
 def _runner():
