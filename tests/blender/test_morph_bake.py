@@ -4,7 +4,8 @@ cache. Played frame by frame, the evaluated mesh is the morph solved (td.morph_s
 at that frame's slider value, its tets (the baked surface and the solved interior) are flip-free
 and its volume is within 1% of the blend of the shapes' volumes; the driven in-betweens are
 muted while baked and Clear Morph Bake gives the driven morph back; rebaking replaces; a
-cancelled bake and the refused inputs change nothing; an unanimated slider bakes its value."""
+cancelled bake and the refused inputs change nothing; an unanimated slider bakes its value;
+Suzanne in a voxel cage bakes with the cage's residual blended in (the ends are the shapes)."""
 import os
 import sys
 import tempfile
@@ -339,7 +340,34 @@ def not_morphed():
     check(state(bar) == before, "nothing changed")
 
 
+def suzanne_in_a_cage():
+    print("morph bake: Suzanne in a voxel cage; the ends are the shapes (the residual blended in)")
+    scene.clear_scene()
+    suzanne, _empty = scene.suzanne_scene()
+    rest = positions(suzanne)
+    twist = scene.simple_deform_key(suzanne, 'TWIST', 50, axis='Y')
+    suzanne.tetdeform_morph.targets.add().shape_key = twist
+    suzanne.tetdeform_morph.inbetweens = 3
+    scene.activate(suzanne)
+    bpy.ops.object.tetdeform_morph()
+    for frame, value in ((1, 0.0), (4, 1.0)):
+        suzanne[NAME] = value
+        suzanne.keyframe_insert(f'["{NAME}"]', frame=frame)
+    bpy.context.scene.frame_start, bpy.context.scene.frame_end = 1, 4
+    suzanne.tetdeform_morph_bake.output = 'KEYS'
+    bpy.ops.object.tetdeform_morph_bake()
+    settings = suzanne.tetdeform_morph_bake
+    check(settings.stat_frames == 4 and settings.stat_inverted == 0,
+          f"4 frames baked, 0 inverted cage tets (min det J {settings.stat_min_det:.3f})")
+    for frame, shape, what in ((1, rest, "the rest shape"), (4, positions(suzanne, twist),
+                                                              "the To key")):
+        bpy.context.scene.frame_set(frame)
+        error = np.abs(animation_io.evaluated_positions(bpy.context, suzanne) - shape).max()
+        check(error < 1e-5, f"frame {frame} is {what} ({error:.1e})")
+
+
 not_morphed()
+suzanne_in_a_cage()
 bar, twist = morphed_bar()
 bpy.ops.object.tetdeform_morph()
 values = key_slider(bar)
