@@ -640,6 +640,16 @@ Session::~Session() = default;
 
 void Session::setConstraints(const Constraints& constraints) {
   State& s = *state_;
+  // Pins are bound with the session (identity rows, the coarse space, Z): other ones would be
+  // ignored silently.
+  const std::vector<CoordinatePin>& pins = s.constraints->pins;
+  bool same_pins = constraints.pins.size() == pins.size();
+  for (size_t i = 0; same_pins && i < pins.size(); ++i)
+    same_pins = constraints.pins[i].vertex == pins[i].vertex &&
+                constraints.pins[i].axis == pins[i].axis;
+  if (!same_pins)
+    throw std::invalid_argument("the new constraints pin other coordinates than the bound ones: "
+                                "bind again");
   auto next = std::make_unique<Constraints>(constraints);
   // A transform group goes on from where it was heading; the offset of the current positions
   // from that transform (a goal not reached yet) fades out along the new path.

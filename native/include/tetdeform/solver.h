@@ -41,8 +41,9 @@ struct SolverOptions {
   // confirming iteration the energy test needs. The decrement is twice the decrease the
   // quadratic model predicts (Boyd & Vandenberghe, "Convex Optimization", Sec. 9.5.1), and what
   // is left after a full step is far smaller, so this tolerance may be much looser than the
-  // energy one (1e-7 lands on the 1e-10 energy test's minimiser to ~1e-8 of the diagonal on the
-  // morph tests). 0: off (projected Newton only; the paper's mode ignores it).
+  // energy one: 1e-7 with a tangent predictor gives the energy test's minimisers to 6e-7 of the
+  // diagonal in half the iterations (tests/native/test_continuation.cpp). 0: off (projected
+  // Newton only; the paper's mode ignores it).
   double decrement_tolerance = 0.0;
   double cg_tolerance = 1e-4;        // relative residual of the inner CG solves
   double cg_reach_tolerance = 1e-2;  // the same while the handles are being carried
@@ -99,7 +100,8 @@ class Session {
 
   // New targets for the same groups and points: the continuation restarts from the current
   // positions, transform groups going on from the transforms they were heading for (their
-  // `from` is ignored). Throws std::invalid_argument on other groups or bad targets.
+  // `from` is ignored). Throws std::invalid_argument on other groups, other pins or bad
+  // targets.
   void setConstraints(const Constraints& constraints);
   // New weights (#terms, finite, >= 0) for the objective's terms, the same tets and matrices:
   // the next sample of a morph, E(x, t) = sum_k w_k(t) Psi(A(x_e) B_k). The pattern, colouring,
