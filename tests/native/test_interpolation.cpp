@@ -3,6 +3,8 @@
 // uniformly; a bend + twist pair; K = 3 blends. Every sample is checked for inverted tets.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include "bar_edits.h"
@@ -211,6 +213,48 @@ TEST(Interpolation, ThreeStatesBlendAndChain) {
   expectFlipFree(bar, m);
   EXPECT_TRUE(m.positions[4] == states[1]);
   EXPECT_TRUE(m.positions[8] == states[2]);
+}
+
+TEST(Interpolation, UnanchoredFullTurnHasNoPopAndItsCrossfadeIsRefined) {
+  // Issue 18: the unanchored 360 degree twist at 9 samples turned by 179.8 degrees in its last
+  // step (median 4.0). Each step's best rigid fit (Kabsch over all vertices, volume weights)
+  // must stay within 1.5 times the median step + 5 degrees, and t = 1 be the state exactly.
+  const TetMesh& bar = morphBar();
+  const std::vector<Points> states{bar.rest(), twistedState(bar, 360, kLength)};
+  const std::vector<double> samples = steps(1.0, 0.125);
+  const MorphResult m = morphSequence(bar, states, samples, {});
+  ASSERT_EQ(m.status, Status::Converged) << m.message;
+  ASSERT_EQ(m.positions.size(), samples.size());
+  expectFlipFree(bar, m);
+  EXPECT_TRUE(m.positions.back() == states[1]);
+  const std::vector<double> w = vertexVolumes(bar);
+  std::vector<double> angles;
+  for (size_t i = 0; i + 1 < m.positions.size(); ++i) {
+    const Mat3 R = rigidFit(m.positions[i], m.positions[i + 1], w).topLeftCorner<3, 3>();
+    angles.push_back(std::acos(std::clamp((R.trace() - 1.0) / 2.0, -1.0, 1.0)) * 180.0 / M_PI);
+  }
+  std::vector<double> sorted = angles;
+  std::sort(sorted.begin(), sorted.end());
+  const size_t n = sorted.size();
+  const double median = n % 2 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
+  for (size_t i = 0; i < angles.size(); ++i)
+    EXPECT_LE(angles[i], 1.5 * median + 5.0) << "step " << i << ", median " << median;
+  // The crossfade refinement from the same 9 samples: met, the asked samples kept, more added.
+  InterpolationOptions opt;
+  opt.crossfade_tolerance = 0.01;
+  const MorphResult r = morphSequence(bar, states, samples, {}, opt);
+  ASSERT_EQ(r.status, Status::Converged) << r.message;
+  expectFlipFree(bar, r);
+  EXPECT_TRUE(r.crossfade_met);
+  EXPECT_TRUE(r.crossfade.within(opt.crossfade_tolerance));
+  EXPECT_GT(r.values.size(), samples.size());
+  for (size_t i = 1; i < r.values.size(); ++i) EXPECT_GT(r.values[i], r.values[i - 1]);
+  for (double s : samples)
+    EXPECT_NE(std::find(r.values.begin(), r.values.end(), s), r.values.end()) << s;
+  std::printf("360 unanchored, 9 samples: worst Kabsch step %.2f deg (median %.2f); refined to "
+              "%zu samples, crossfade tet %.4f volume %.4f\n",
+              *std::max_element(angles.begin(), angles.end()), median, r.values.size(),
+              r.crossfade.tet, r.crossfade.volume);
 }
 
 TEST(Interpolation, ProgressCancelsAndKeepsTheSamplesBefore) {
