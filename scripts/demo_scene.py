@@ -144,9 +144,10 @@ def simple_deform_key(obj, method, degrees, axis='Z'):
     modifier = obj.modifiers.new(method.title(), 'SIMPLE_DEFORM')
     modifier.deform_method, modifier.deform_axis = method, axis
     modifier.angle = math.radians(degrees)
-    name = modifier.name  # applying frees the modifier: its name must be read before
-    bpy.ops.object.modifier_apply_as_shapekey(modifier=name)
-    key = obj.data.shape_keys.key_blocks[name]
+    # Applying frees the modifier (its name must be read before) and appends the key, named
+    # after it, or with a suffix when a key of that name exists.
+    bpy.ops.object.modifier_apply_as_shapekey(modifier=modifier.name)
+    key = obj.data.shape_keys.key_blocks[-1]
     key.value = 0.0
     return key.name
 

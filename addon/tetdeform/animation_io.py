@@ -182,13 +182,16 @@ def copy_key_animation(source, target, names):
     return copied
 
 
-def drive_keys(obj, names, property_name, centres, width):
+def drive_keys(obj, names, property_name, knots, first):
     """Drives shape keys names[i] by the object's custom property `property_name` (clamped to
-    0..1): a hat of half-width `width` around centres[i], so that neighbouring keys crossfade
-    linearly and the key of a centre is exactly 1 there. Simple expressions (no Python), so the
-    drivers run in files opened without Auto Run Python Scripts."""
+    0..1) through a hat from knots[first + i - 1] up to 1 at knots[first + i] and down to
+    knots[first + i + 1] (knots: the slider values of every sample, ascending, from 0 to 1;
+    first: the knot of names[0], 1 when the first sample is Basis and has no key), so that
+    neighbouring keys crossfade linearly however the samples are spaced and a key is exactly 1
+    at its own knot. Simple expressions (no Python), so the drivers run in files opened without
+    Auto Run Python Scripts."""
     keys = obj.data.shape_keys
-    for name, centre in zip(names, centres):
+    for number, name in enumerate(names, start=first):
         curve = keys.key_blocks[name].driver_add("value")
         driver = curve.driver
         driver.type = 'SCRIPTED'
@@ -199,7 +202,16 @@ def drive_keys(obj, names, property_name, centres, width):
         target.id_type = 'OBJECT'
         target.id = obj
         target.data_path = f'["{bpy.utils.escape_identifier(property_name)}"]'
-        driver.expression = f"max(0, 1 - abs(min(max(u, 0), 1) - {centre!r}) / {width!r})"
+        centre, u = knots[number], "min(max(u, 0), 1)"
+        sides = []
+        if number > 0:
+            left = knots[number - 1]
+            sides.append(f"({u} - {left!r}) / {centre - left!r}")
+        if number + 1 < len(knots):
+            right = knots[number + 1]
+            sides.append(f"({right!r} - {u}) / {right - centre!r}")
+        hat = sides[0] if len(sides) == 1 else f"min({sides[0]}, {sides[1]})"
+        driver.expression = f"max(0, min(1, {hat}))"
         for modifier in list(curve.modifiers):  # driver_add puts a Generator on a new curve
             curve.modifiers.remove(modifier)
 

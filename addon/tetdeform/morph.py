@@ -4,10 +4,13 @@ shape (Basis by default) through one or more To shapes (shape keys, or objects o
 topology), as one slider the animator keys.
 
 The in-betweens are solved on the bound tet mesh (td.compatible_state, or td.fit_cage for a cage
-bind, then td.morph_sequence) and written as shape keys '<name> 001'.. relative to Basis. Each
-is driven by the object's custom property '<name>' (0..1) through a hat function of simple
-expressions, so neighbouring in-betweens crossfade linearly and at each sample value the mesh
-is exactly that solved in-between. Settings: Object.tetdeform_morph."""
+bind, then td.morph_sequence) under the Solve panel's metric and volume stiffness, and written
+as shape keys '<name> 001'.. relative to Basis. Each is driven by the object's custom property
+'<name>' (0..1) through a hat function of simple expressions, so neighbouring in-betweens
+crossfade linearly and at each sample value the mesh is exactly that solved in-between. A
+crossfade shrinks what turns between two in-betweens, so more are added where it would miss
+the solved morph by more than the Crossfade Tolerance (checked at each gap's middle).
+Settings: Object.tetdeform_morph."""
 import time
 
 import bpy
@@ -39,7 +42,19 @@ class TetDeformMorphSettings(PropertyGroup):
     targets: CollectionProperty(type=TetDeformMorphTarget)
     active_target: IntProperty(name="Active To", default=0)
     inbetweens: IntProperty(name="In-betweens", default=7, min=1, soft_max=48, max=500,
-                            description="Solved in-betweens between each two shapes")
+                            description="Solved in-betweens between each two shapes, at least: "
+                                        "more are added where the slider's crossfade would "
+                                        "miss the morph (Crossfade Tolerance)")
+    crossfade_tolerance: FloatProperty(
+        name="Crossfade Tolerance", default=1.0, min=0.0, soft_max=10.0, max=50.0,
+        subtype='PERCENTAGE', precision=2,
+        description="Largest volume error, of any tet and of the whole mesh, that the slider may "
+                    "show between two in-betweens against the morph solved there (checked at "
+                    "the middle of each gap); in-betweens are added where it is missed. 0: "
+                    "exactly In-betweens")
+    max_inbetweens: IntProperty(name="Max In-betweens", default=64, min=1, max=500,
+                                description="At most this many in-betweens between each two "
+                                            "shapes, each a shape key")
     anchor_group: StringProperty(name="Anchors", description="Vertex group held at the blend of "
                                  "its positions in the shapes (optional: without anchors the "
                                  "morph is aligned rigidly to the blend)")
@@ -55,6 +70,12 @@ class TetDeformMorphSettings(PropertyGroup):
     stat_min_det: FloatProperty(name="Min det J", precision=5)
     stat_inverted: IntProperty(name="Inverted Tets")
     stat_residual: FloatProperty(name="Cage Residual", precision=6)
+    stat_added: IntProperty(name="Added In-betweens")
+    stat_checked: BoolProperty(name="Crossfade Checked")
+    stat_crossfade_tet: FloatProperty(name="Crossfade Tet Error", precision=4)
+    stat_crossfade_volume: FloatProperty(name="Crossfade Volume Error", precision=4)
+    stat_crossfade_inverted: IntProperty(name="Crossfade Inverted Tets")
+    stat_crossfade_met: BoolProperty(name="Crossfade Within Tolerance")
 
 
 # --- the shapes ------------------------------------------------------------------------------
@@ -119,14 +140,16 @@ class MorphProblem:
     (through operators.SolveJob) and touches no bpy data."""
 
     def __init__(self, mesh, embedding, surfaces, anchors, inbetweens, from_basis, metric,
-                 labels=None):
+                 labels=None, volume_stiffness=0.0, crossfade_tolerance=0.0,
+                 max_inbetweens=None):
         self.mesh, self.embedding, self.surfaces = mesh, embedding, surfaces
         self.labels = labels or [f"shape {i}" for i in range(len(surfaces))]
         self.anchors, self.from_basis, self.metric = anchors, from_basis, metric
+        self.volume_stiffness, self.crossfade_tolerance = volume_stiffness, crossfade_tolerance
         segments = len(surfaces) - 1
-        self.intervals = segments * (inbetweens + 1)
         # Sample j at s = j / (inbetweens + 1): the states themselves at integer s, exactly.
-        self.samples = [j / (inbetweens + 1) for j in range(self.intervals + 1)]
+        self.samples = [j / (inbetweens + 1) for j in range(segments * (inbetweens + 1) + 1)]
+        self.max_samples = segments * ((max_inbetweens or inbetweens) + 1) + 1
 
     def _states(self):
         """Tet states and, under a cage, the residual (#P, 3) of each fitted state."""
@@ -144,10 +167,16 @@ class MorphProblem:
     def solve(self, progress=None, cancel=None):
         started = time.perf_counter()
         states, residuals = self._states()
+        # Reported on the scale of the samples asked for: refinement makes the total an estimate.
+        count = len(self.samples)
         report = (None if progress is None else
-                  (lambda done, _total: progress(done, 0.0) is not False))
+                  (lambda done, total: progress(round(count * done / max(total, done, 1)), 0.0)
+                   is not False))
         sequence = api.morph_sequence(self.mesh, states, self.samples, anchors=self.anchors,
-                                      progress=report, cancel=cancel, metric=self.metric)
+                                      progress=report, cancel=cancel, metric=self.metric,
+                                      volume_stiffness=self.volume_stiffness,
+                                      crossfade_tolerance=self.crossfade_tolerance,
+                                      max_samples=self.max_samples)
         return MorphOutcome(self, states, residuals, sequence, time.perf_counter() - started)
 
 
@@ -159,7 +188,7 @@ class MorphOutcome:
 
     @property
     def complete(self):
-        return len(self.sequence.positions) == len(self.problem.samples)
+        return self.sequence.ok
 
     def points(self, number):
         """Positions (#P, 3) of the object's vertices in sample `number`, in the solve frame:
@@ -170,7 +199,7 @@ class MorphOutcome:
         count = len(problem.surfaces[0])
         if problem.embedding is None:
             return positions[:count]
-        s = problem.samples[number]
+        s = self.sequence.samples[number]
         segment = min(int(np.floor(s)), len(self.states) - 2)
         t = s - segment
         residual = (1 - t) * self.residuals[segment] + t * self.residuals[segment + 1]
@@ -195,10 +224,20 @@ class MorphRun:
         chain = surface_shapes(obj, rest)
         anchors = (shapes.anchor_vertices(obj, embedding, settings.anchor_group)
                    if settings.anchor_group else None)
+        solve = obj.tetdeform
+        if solve.metric not in ('LSD', 'IMR'):
+            raise operators.UserError(f"Morph needs a metric with a barrier: set the Solve "
+                                      f"panel's Metric to LSD or IMR (it is {solve.metric})")
+        if settings.max_inbetweens < settings.inbetweens:
+            raise operators.UserError(f"Max In-betweens ({settings.max_inbetweens}) is below "
+                                      f"In-betweens ({settings.inbetweens}): raise it")
         self.labels = [label for label, _ in chain]
         self.problem = MorphProblem(mesh, embedding, [self.frame.points(p) for _, p in chain],
                                     anchors, settings.inbetweens, chain[0][0] == "Basis",
-                                    "lsd", self.labels)
+                                    solve.metric.lower(), self.labels,
+                                    volume_stiffness=solve.volume_stiffness,
+                                    crossfade_tolerance=settings.crossfade_tolerance / 100.0,
+                                    max_inbetweens=settings.max_inbetweens)
         self.object_name = obj.name
         self.total = len(self.problem.samples)
         self.outcome = None
@@ -217,12 +256,10 @@ class MorphRun:
     def accept(self, outcome):
         sequence = outcome.sequence
         if not outcome.complete:
-            done = len(sequence.positions)
-            s = self.problem.samples[done]
             raise operators.UserError(
-                f"The morph could not reach the in-between at {s / (len(self.labels) - 1):.3g} "
-                f"of the slider without inverting a tet ({sequence.message}): give it more "
-                "in-betweens or bind with more tets; nothing was changed")
+                f"The morph could not be solved without inverting a tet ({sequence.message}; "
+                f"the slider is s / {len(self.labels) - 1}): give it more in-betweens or bind "
+                "with more tets; nothing was changed")
         inverted = sum(q["inverted"] for q in outcome.quality)
         if inverted:
             raise operators.UserError(f"The morph inverted {inverted} tets; nothing was changed")
@@ -237,32 +274,51 @@ class MorphRun:
             raise operators.UserError(f"'{self.object_name}' was deleted during the morph")
         outcome, problem = self.outcome, self.problem
         first = 1 if problem.from_basis else 0  # Basis itself needs no key
-        numbers = list(range(first, len(problem.samples)))
-        names = [animation_io.key_name(self.name, j, 3) for j in numbers]
+        values = outcome.sequence.samples
+        numbers = list(range(first, len(values)))
+        digits = max(3, len(str(numbers[-1])))
+        names = [animation_io.key_name(self.name, j, digits) for j in numbers]
         points = [self.frame.object_points(outcome.points(j)) for j in numbers]
         remove_morph(obj, self.name)
         animation_io.add_keys(obj, names, points)
-        width = 1.0 / problem.intervals
-        animation_io.drive_keys(obj, names, self.name, [j * width for j in numbers], width)
+        animation_io.drive_keys(obj, names, self.name, list(values / (len(self.labels) - 1)),
+                                first)
         _ensure_slider(obj, self.name)
         obj.data.update()
         self._store_stats(obj.tetdeform_morph)
         s = obj.tetdeform_morph
         chain = " -> ".join(self.labels)
-        return [('INFO', f"Morph {chain}: {s.stat_samples} samples in {s.stat_seconds:.2f} s, "
-                         f"min det J {s.stat_min_det:.3g}, 0 inverted tets; slider "
-                         f"'{self.name}' on '{obj.name}'")]
+        reports = [('INFO', f"Morph {chain}: {s.stat_samples} samples ({s.stat_added} added "
+                            f"for the crossfade) in {s.stat_seconds:.2f} s, min det J "
+                            f"{s.stat_min_det:.3g}, 0 inverted tets; slider '{self.name}' on "
+                            f"'{obj.name}'")]
+        if s.stat_checked and not s.stat_crossfade_met:
+            reports.append(('WARNING', f"Max In-betweens reached: between in-betweens the "
+                                       f"slider misses the morph by up to "
+                                       f"{100 * s.stat_crossfade_tet:.2g}% of a tet's volume "
+                                       f"({100 * s.stat_crossfade_volume:.2g}% of the whole, "
+                                       f"{s.stat_crossfade_inverted} inverted tets); raise Max "
+                                       "In-betweens or use Bake Morph"))
+        return reports
 
     def _store_stats(self, settings):
         outcome = self.outcome
         settings.has_stats = True
-        settings.stat_samples = len(self.problem.samples)
         settings.stat_seconds = outcome.seconds
         settings.stat_iterations = sum(s.get("iterations", 0) for s in outcome.sequence.stats)
         settings.stat_min_det = min(q["min_det"] for q in outcome.quality)
-        settings.stat_inverted = 0
+        settings.stat_samples = len(outcome.sequence.samples)
+        settings.stat_added = len(outcome.sequence.samples) - len(self.problem.samples)
+        settings.stat_inverted = sum(q["inverted"] for q in outcome.quality)
         settings.stat_residual = max((float(np.linalg.norm(r, axis=1).max()) if len(r) else 0.0)
                                      for r in outcome.residuals)
+        crossfade = outcome.sequence.crossfade
+        settings.stat_checked = crossfade is not None
+        if crossfade is not None:
+            settings.stat_crossfade_tet = crossfade["tet"]
+            settings.stat_crossfade_volume = crossfade["volume"]
+            settings.stat_crossfade_inverted = crossfade["inverted"]
+            settings.stat_crossfade_met = crossfade["met"]
 
 
 def _ensure_slider(obj, name):
@@ -363,7 +419,12 @@ class VIEW3D_PT_tetdeform_morph(ui._Sidebar, Panel):
                 column.prop_search(target, "shape_key", keys, "key_blocks", text="To")
             elif target.kind == 'OBJECT':
                 column.prop(target, "object", text="To")
-        layout.prop(settings, "inbetweens")
+        column = layout.column(align=True)
+        column.prop(settings, "inbetweens")
+        column.prop(settings, "crossfade_tolerance")
+        row = column.row()
+        row.active = settings.crossfade_tolerance > 0
+        row.prop(settings, "max_inbetweens")
         layout.prop_search(settings, "anchor_group", obj, "vertex_groups", icon='PINNED')
         layout.prop(settings, "name")
         layout.operator("object.tetdeform_morph", icon='SHAPEKEY_DATA')
@@ -376,6 +437,13 @@ class VIEW3D_PT_tetdeform_morph(ui._Sidebar, Panel):
                     ("Time", f"{settings.stat_seconds:.2f} s"),
                     ("Min det J", f"{settings.stat_min_det:.4g}"),
                     ("Inverted tets", str(settings.stat_inverted))]
+            if settings.stat_checked:
+                rows.append(("Added in-betweens", str(settings.stat_added)))
+                rows.append(("Crossfade error", f"{100 * settings.stat_crossfade_tet:.2g}% tet, "
+                                                f"{100 * settings.stat_crossfade_volume:.2g}% "
+                                                "volume"))
+                if not settings.stat_crossfade_met:
+                    rows.append(("Crossfade", "over tolerance: Max In-betweens reached"))
             if settings.stat_residual > 0:
                 rows.append(("Cage residual", f"{settings.stat_residual:.3g}"))
             animation_io.draw_figures(layout, rows)

@@ -69,6 +69,7 @@ class MorphBakeRun(bake.FrameBake):
         samples = samples_for(s, 1.0 / (obj.tetdeform_morph.inbetweens + 1))
         self.rows = np.searchsorted(samples, s)  # exact: the samples hold the values themselves
         self.morph.problem.samples = samples
+        self.morph.problem.crossfade_tolerance = 0.0  # the frames' own values, exactly
 
     def next_job(self):
         return self.morph.next_job()

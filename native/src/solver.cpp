@@ -531,9 +531,12 @@ SolveResult Session::State::run(double limit, Clock::time_point t0, bool at_leas
     // The Newton decrement -slope on the exact, definite Hessian: below the tolerance, this
     // step is the last one (options.decrement_tolerance). The projected Hessian overstates the
     // curvature where the exact one is soft, so its decrement understates what is left (a
-    // blend started far from its minimiser stopped 0.02 short that way).
+    // blend started far from its minimiser stopped 0.02 short that way); and a soft mode has a
+    // small decrement for a long step, so the step must be short as well (1e-3 of the
+    // diagonal: the next one, quadratically smaller, is below what a key can show).
     const bool last_step = reached && descent && used_exact && opt.decrement_tolerance > 0.0 &&
-                           -slope <= opt.decrement_tolerance * std::max(std::abs(E), 1e-300);
+                           -slope <= opt.decrement_tolerance * std::max(std::abs(E), 1e-300) &&
+                           d.lpNorm<Eigen::Infinity>() <= 1e-3 * diagonal;
     int backtracks = 0;
     for (; backtracks < 60; ++backtracks, alpha *= opt.backtrack) {
       const Points Y = step(X, d, alpha);

@@ -3,7 +3,10 @@ shape key), then Basis -> twist -> bend as one sequence, and Suzanne in a voxel 
 The slider (the object's custom property) shows at each sample value exactly the solved
 in-between (every one flip-free) and crossfades linearly between them; the drivers are simple
 expressions and still play after saving and reloading; the endpoints of a cage morph are the
-shapes themselves; morphing again replaces the in-betweens; the errors."""
+shapes themselves; morphing again replaces the in-betweens; the errors. Those run with fixed
+in-betweens (Crossfade Tolerance 0). With the defaults, a 360 degree twist of a 1 x 1 x 7 bar:
+the keyed slider played over 200 frames keeps the volume within the tolerance of the morph
+solved at each frame's value, inverts no tet and turns without a pop."""
 import os
 import sys
 import tempfile
@@ -20,8 +23,9 @@ NAME = morph.DEFAULT_NAME
 TMP = tempfile.mkdtemp(prefix="tetdeform_morph_")
 
 
-def set_targets(obj, names, inbetweens):
+def set_targets(obj, names, inbetweens, tolerance=0.0):
     settings = obj.tetdeform_morph
+    settings.crossfade_tolerance = tolerance
     settings.targets.clear()
     for name in names:
         target = settings.targets.add()
@@ -33,21 +37,26 @@ def set_targets(obj, names, inbetweens):
     settings.inbetweens = inbetweens
 
 
-def reference(obj, shapes, inbetweens, anchors=None):
-    """The morph solved here: per sample the object-space points, every sample flip-free."""
+def reference(obj, shapes, inbetweens, anchors=None, outcome_too=False):
+    """The morph solved here with obj's settings: per sample the object-space points, every
+    sample flip-free (with outcome_too also the MorphOutcome and the solve's frame)."""
     tet_mesh, embedding, _rest = operators.load_current_bind(obj)
     frame = operators._solve_frame(obj)
     mesh = frame.tet_mesh(tet_mesh)
+    settings = obj.tetdeform_morph
     problem = morph.MorphProblem(mesh, embedding, [frame.points(p) for p in shapes], anchors,
-                                 inbetweens, True, "lsd")
+                                 inbetweens, True, "lsd",
+                                 crossfade_tolerance=settings.crossfade_tolerance / 100,
+                                 max_inbetweens=settings.max_inbetweens)
     outcome = problem.solve()
-    check(outcome.complete, f"{len(problem.samples)} samples solved")
+    check(outcome.complete, f"{len(outcome.sequence.samples)} samples solved")
     for number, positions_ in enumerate(outcome.sequence.positions):
         quality = addon.metrics(mesh, positions_)
         assert quality["inverted"] == 0 and quality["min_det"] > 0, (number, quality)
     print(f"  ok, every sample has 0 inverted tets (min det J "
           f"{min(addon.metrics(mesh, p)['min_det'] for p in outcome.sequence.positions):.3f})")
-    return [frame.object_points(outcome.points(j)) for j in range(len(problem.samples))]
+    points = [frame.object_points(outcome.points(j)) for j in range(len(outcome.sequence.samples))]
+    return (points, outcome, frame) if outcome_too else points
 
 
 def set_slider(obj, value):
@@ -198,6 +207,89 @@ def suzanne():
     slider_shows(suzanne, expected, "suzanne")
 
 
+def scrub_360():
+    print("morph: a 360 degree twist with the defaults, its keyed slider played over 200 frames")
+    scene.clear_scene()
+    bpy.ops.mesh.tetdeform_bar_add(cells=(3, 3, 21), size=(1.0, 1.0, 7.0))
+    bar = bpy.context.active_object
+    scene.bind(bar, 'TETRAHEDRALIZE', quality=2.0)
+    rest = positions(bar)
+    twist = scene.simple_deform_key(bar, 'TWIST', 360)
+    bar.tetdeform_morph.property_unset("crossfade_tolerance")
+    bar.tetdeform_morph.property_unset("inbetweens")
+    settings = bar.tetdeform_morph
+    settings.targets.clear()
+    settings.targets.add().shape_key = twist
+    scene.activate(bar)
+    bpy.ops.object.tetdeform_morph()
+    tolerance = settings.crossfade_tolerance / 100
+    check(settings.stat_checked and settings.stat_crossfade_met and settings.stat_added > 0,
+          f"{settings.stat_added} in-betweens added to the 7 asked for; the panel says the "
+          f"crossfade is within {settings.crossfade_tolerance}% (worst tet "
+          f"{100 * settings.stat_crossfade_tet:.2f}%, volume "
+          f"{100 * settings.stat_crossfade_volume:.2f}%)")
+    expected, outcome, frame = reference(bar, [rest, positions(bar, twist)], 7, outcome_too=True)
+    values = outcome.sequence.samples
+    check(len(animation_io.owned_keys(bar, NAME)) == len(values) - 1,
+          f"{len(values) - 1} keys, one per sample past Basis")
+    frames = 200
+    bar[NAME] = 0.0
+    bar.keyframe_insert(f'["{NAME}"]', frame=1)
+    bar[NAME] = 1.0
+    bar.keyframe_insert(f'["{NAME}"]', frame=frames)
+    for point in scene.fcurves(bar)[0].keyframe_points:
+        point.interpolation = 'LINEAR'
+    problem, states = outcome.problem, outcome.states
+    mesh, tets = problem.mesh, problem.mesh.tets
+    count = len(rest)
+
+    def volumes(X):
+        edges = X[tets[:, 1:]] - X[tets[:, :1]]
+        return np.linalg.det(edges)
+
+    played, worst_volume, worst_tet, inverted, shown = [], 0.0, 0.0, 0, 0.0
+    for f in range(1, frames + 1):
+        bpy.context.scene.frame_set(f)
+        seen = animation_io.evaluated_positions(bpy.context, bar)
+        played.append(seen)
+        v = (f - 1) / (frames - 1)
+        j = min(int(np.searchsorted(values, v, side="right")) - 1, len(values) - 2)
+        w = (v - values[j]) / (values[j + 1] - values[j])
+        crossfade = (1 - w) * outcome.sequence.positions[j] + w * outcome.sequence.positions[j + 1]
+        shown = max(shown, np.abs(frame.object_points(crossfade[:count]) - seen).max())
+        nearer = outcome.sequence.positions[j if w < 0.5 else j + 1]
+        solved = addon.interpolate(mesh, states, [1 - v, v], start=nearer).positions
+        c, x = volumes(crossfade), volumes(solved)
+        inverted += int((c <= 0).sum())
+        worst_tet = max(worst_tet, float(np.max(np.abs(c - x) / x)))
+        worst_volume = max(worst_volume, abs(c.sum() - x.sum()) / x.sum())
+    check(shown < 1e-4, f"each frame shows the crossfade of its two in-betweens (worst "
+                        f"{shown:.1e})")
+    check(inverted == 0, "no tet is inverted on any of the 200 frames")
+    check(worst_volume <= tolerance, f"the volume stays within {100 * tolerance:.0f}% of the "
+                                     f"solved morph on every frame (worst "
+                                     f"{100 * worst_volume:.2f}%; tets: {100 * worst_tet:.2f}%)")
+    check(worst_tet <= 1.5 * tolerance, "and each tet's volume within 1.5 times that (the "
+                                        "refinement checks gap middles)")
+    # The whole body's motion between frames: the rotation of its best rigid fit and the largest
+    # vertex step, against their medians (a pop is one frame far above the rest).
+    turns, moves = [], []
+    for a, b in zip(played, played[1:]):
+        p, q = a - a.mean(axis=0), b - b.mean(axis=0)
+        u, _s, vt = np.linalg.svd(p.T @ q)
+        r = vt.T @ np.diag([1, 1, np.sign(np.linalg.det(vt.T @ u.T))]) @ u.T
+        turns.append(np.degrees(np.arccos(np.clip((np.trace(r) - 1) / 2, -1, 1))))
+        moves.append(np.abs(b - a).max())
+    check(max(turns) <= 1.5 * np.median(turns) + 5.0,
+          f"no pop: the body turns at most {max(turns):.2f} degrees a frame (median "
+          f"{np.median(turns):.2f})")
+    check(max(moves) <= 1.5 * np.median(moves) + 0.01,
+          f"and no vertex jumps: at most {max(moves):.4f} a frame (median {np.median(moves):.4f})")
+    bpy.context.scene.frame_set(frames)
+    check(np.abs(animation_io.evaluated_positions(bpy.context, bar)
+                 - positions(bar, twist)).max() < 1e-5, "the last frame is the twist key")
+
+
 bar, rest, twist, expected = bar_twist()
 bar = keyed_slider_plays(bar, expected)
 chain(bar, rest, twist)
@@ -205,4 +297,5 @@ to_object(bar, rest, twist)
 anchored(bar, rest, twist)
 errors(bar)
 suzanne()
+scrub_360()
 print("test_morph: all passed")

@@ -299,7 +299,8 @@ def constant_slider(bar, reference):
     direct = reference.solve(values[:1], anchored=False)[0]
     moved = np.abs(direct - stepped[0]).max()
     shape = np.abs(best_fit(direct, stepped[0]) - stepped[0]).max()
-    check(shape < 1e-6, f"solved at once, 0.6 differs by a rigid motion ({moved:.1e}; "
+    # Predicted samples stop on the Newton decrement: positions to about 1e-5 of the diagonal.
+    check(shape < 1e-4, f"solved at once, 0.6 differs by a rigid motion ({moved:.1e}; "
                         f"{shape:.1e} after a best fit)")
     bar.tetdeform_morph.anchor_group = "Bottom"
     bpy.ops.object.tetdeform_morph_bake_clear()

@@ -36,7 +36,8 @@ struct SolverOptions {
   // ... or when an iteration lowers the energy by less than energy_tolerance * |E| ...
   double energy_tolerance = 1e-10;
   // ... or, once the targets are reached, when the Newton decrement -g.d of the step d just
-  // solved on the exact Hessian, definite, is <= decrement_tolerance * |E|: the step
+  // solved on the exact Hessian, definite, is <= decrement_tolerance * |E| and the step no
+  // longer than 1e-3 of the rest diagonal: the step
   // is taken (with the line search; a full one is required) and ends the solve, without the
   // confirming iteration the energy test needs. The decrement is twice the decrease the
   // quadratic model predicts (Boyd & Vandenberghe, "Convex Optimization", Sec. 9.5.1), and what
