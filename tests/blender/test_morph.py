@@ -45,7 +45,8 @@ def reference(obj, shapes, inbetweens, anchors=None, outcome_too=False):
     mesh = frame.tet_mesh(tet_mesh)
     settings = obj.tetdeform_morph
     problem = morph.MorphProblem(mesh, embedding, [frame.points(p) for p in shapes], anchors,
-                                 inbetweens, True, "lsd",
+                                 inbetweens, True, obj.tetdeform.metric.lower(),
+                                 volume_stiffness=obj.tetdeform.volume_stiffness,
                                  crossfade_tolerance=settings.crossfade_tolerance / 100,
                                  max_inbetweens=settings.max_inbetweens)
     outcome = problem.solve()
@@ -167,9 +168,11 @@ def to_object(bar, rest, twist):
 
 
 def anchored(bar, rest, twist):
-    print("morph: anchors hold the bottom (which the twist leaves in place) in every sample")
+    print("morph: anchors hold the bottom (which the twist leaves in place) in every sample; "
+          "the Solve panel's IMR and Volume Stiffness are the morph's")
     set_targets(bar, [twist], inbetweens=3)
     bar.tetdeform_morph.anchor_group = "Bottom"
+    bar.tetdeform.metric, bar.tetdeform.volume_stiffness = 'IMR', 4.0
     scene.activate(bar)
     bpy.ops.object.tetdeform_morph()
     bottom = support.helpers.vertex_group_members(bar, "Bottom")
@@ -178,16 +181,26 @@ def anchored(bar, rest, twist):
           "the anchored bottom stays in every sample")
     slider_shows(bar, expected, "anchored")
     bar.tetdeform_morph.anchor_group = ""
+    bar.tetdeform.metric, bar.tetdeform.volume_stiffness = 'LSD', 0.0
 
 
-def errors(bar):
+def errors(bar, twist):
     print("morph: errors")
+    keys = len(animation_io.owned_keys(bar, NAME))
     set_targets(bar, [], inbetweens=1)
     expect_error(bpy.ops.object.tetdeform_morph, "no to shape")
     set_targets(bar, ["Missing"], inbetweens=1)
     expect_error(bpy.ops.object.tetdeform_morph, "does not exist")
     set_targets(bar, [f"{NAME} 001"], inbetweens=1)
     expect_error(bpy.ops.object.tetdeform_morph, "own in-between")
+    set_targets(bar, [twist], inbetweens=8, tolerance=1.0)
+    bar.tetdeform_morph.max_inbetweens = 4
+    expect_error(bpy.ops.object.tetdeform_morph, "Max In-betweens (4) is below")
+    bar.tetdeform_morph.property_unset("max_inbetweens")
+    bar.tetdeform.metric = 'ARAP'
+    expect_error(bpy.ops.object.tetdeform_morph, "LSD or IMR")
+    bar.tetdeform.metric = 'LSD'
+    check(len(animation_io.owned_keys(bar, NAME)) == keys, "nothing was changed by the refusals")
 
 
 def suzanne():
@@ -295,7 +308,7 @@ bar = keyed_slider_plays(bar, expected)
 chain(bar, rest, twist)
 to_object(bar, rest, twist)
 anchored(bar, rest, twist)
-errors(bar)
+errors(bar, twist)
 suzanne()
 scrub_360()
 print("test_morph: all passed")
