@@ -59,6 +59,12 @@ def fcurves(id_data):
     return animation_io.fcurves(id_data)
 
 
+def evaluated_positions(obj):
+    """(#V, 3) positions of obj as evaluated (keys, drivers): the add-on's reader."""
+    from tetdeform import animation_io
+    return animation_io.evaluated_positions(bpy.context, obj)
+
+
 def clear_scene():
     for obj in list(bpy.data.objects):
         bpy.data.objects.remove(obj)
@@ -248,11 +254,15 @@ def render_filmstrip(bar, twist, path):
     keys = bar.data.shape_keys.key_blocks
     basis = shape_positions(keys["Basis"])
     target = shape_positions(keys[twist])
-    intervals = bar.tetdeform_morph.inbetweens + 1  # one segment: sample j at t = j / intervals
+    # What the keyed slider shows at t (its in-betweens' crossfade), on the frame it has t.
+    name = bar.tetdeform_morph.name
+    curve = next(c for c in fcurves(bar) if c.data_path == f'["{name}"]')
+    first, last = curve.keyframe_points[0].co[0], curve.keyframe_points[-1].co[0]
     film = bpy.data.scenes.new("Filmstrip")
     for column, t in enumerate(FILMSTRIP_T):
-        j = round(t * intervals)
-        lsd = basis if j == 0 else shape_positions(keys[f"{bar.tetdeform_morph.name} {j:03d}"])
+        frame = first + t * (last - first)
+        bpy.context.scene.frame_set(int(frame), subframe=frame - int(frame))
+        lsd = evaluated_positions(bar)
         for row, points in enumerate((lsd, (1 - t) * basis + t * target)):
             copy = bpy.data.objects.new(f"Filmstrip {row} {column}", bar.data.copy())
             copy.shape_key_clear()

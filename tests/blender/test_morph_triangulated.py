@@ -52,7 +52,8 @@ def morph_succeeds(obj, key, tet_mesh):
           f"Morph: {s.stat_samples} samples in {s.stat_seconds:.2f} s, 0 inverted tets (min det "
           f"J over all samples {s.stat_min_det:.3f})")
     names = animation_io.owned_keys(obj, s.name)
-    check(len(names) == s.inbetweens + 1, f"{len(names)} in-between keys")
+    check(len(names) == s.stat_samples - 1 and len(names) >= s.inbetweens + 1,
+          f"{len(names)} in-between keys ({s.stat_added} added for the crossfade)")
     last = np.abs(positions(obj, names[-1]) - positions(obj, key)).max()
     check(last < 1e-6, f"the last in-between is the twist ({last:.1e})")
     print(f"  ({tet_mesh.num_vertices} tet vertices, {tet_mesh.num_surface_vertices} on the "
