@@ -399,7 +399,10 @@ void Session::State::restart() {
   stalled = 0;
   g_ref = -1.0;
   exact_failed = rough_failed = false;
-  iterations = reach_iterations = 0;
+  iterations = 0;
+  // Met at start counts as reached even when nothing is left to do (a line search finding no
+  // decrease at the first iteration: a sample predicted onto its minimiser).
+  reach_iterations = reached ? 1 : 0;
   finished = false;
   status = Status::IterationLimit;
   message.clear();
@@ -572,7 +575,6 @@ SolveResult Session::State::run(double limit, Clock::time_point t0, bool at_leas
     }
     if (alpha >= 1.0) exact_failed = false;  // a full step: close enough to try it again
     ++iterations;
-    if (was_reached && reach_iterations == 0) reach_iterations = iterations;  // met at start
     if (!reached) {
       // Part of the path gained: the whole sub-step, or the fraction alpha of it.
       const double gained = std::min(alpha, 1.0) * (trial - lambda);
