@@ -429,9 +429,9 @@ class Morph {
   }
 
   // The start for segment i's blend at t from its session's solution X at s.t, with tangent v
-  // there (Session::tangent): the quadratic through the solution before (`before`, at
-  // before_t, in the session's placement) with X and v there, or without it the Euler step
-  // X + (t - s.t) v; cut at the flip bound.
+  // there (Session::tangent): the quadratic through another solution (`before`, at before_t,
+  // the one before or, for a gap's middle, the one after) with X and v there, or without it
+  // the Euler step X + (t - s.t) v; cut at the flip bound.
   Points predict(int i, double t, const Points* before, double before_t) {
     Segment& s = segments_[i];
     const Points& X = s.session->positions();
@@ -548,11 +548,24 @@ class Morph {
     const Points C = 0.5 * (A.X + B.X);
     // The crossfade is the nearer start (the middle of the chord) unless it inverts a tet or
     // lies higher than the sample (a chord across a far turn collapses the shape).
-    const Points& start = crossfadeError(mesh_, C, A.X).inverted == 0 &&
-                                  blendEnergy(segment, t, C) < blendEnergy(segment, t, A.X)
-                              ? C
-                              : A.X;
-    SolveResult r = solveFrom(segment, t, start, C, false);
+    Points start = crossfadeError(mesh_, C, A.X).inverted == 0 &&
+                           blendEnergy(segment, t, C) < blendEnergy(segment, t, A.X)
+                       ? C
+                       : A.X;
+    // Better: the quadratic from A along its tangent through B, (3 A + B) / 4 + (t_b - t_a) v / 4.
+    bool predicted = false;
+    if (opt_.predictor) {
+      try {
+        place(segment, A.s - segment, A.X);
+        Points guess = predict(segment, t, &B.X, B.s - segment);
+        if (blendEnergy(segment, t, guess) < blendEnergy(segment, t, start)) {
+          start = std::move(guess);
+          predicted = true;
+        }
+      } catch (const std::invalid_argument&) {  // A cannot start a session: no prediction
+      }
+    }
+    SolveResult r = solveFrom(segment, t, start, C, predicted);
     ++checks_;
     if (!accept(r, s)) return std::nullopt;
     const CrossfadeError error = crossfadeError(mesh_, C, r.positions);
