@@ -57,7 +57,8 @@ if [ "$ACTION" = "--in-chroot" ]; then
   export OMP_WAIT_POLICY="${OMP_WAIT_POLICY:-PASSIVE}" PYTHONDONTWRITEBYTECODE=1
   echo "   $(blender --version 2>/dev/null | head -n1), $(python3 --version)"
   phase "Python API tests (pytest)"
-  TETDEFORM_MORPH_REPORT="/repo/build-chroot/$SUITE/morph_peers.md" PYTHONPATH=/repo/addon \
+  TETDEFORM_MORPH_REPORT="/repo/build-chroot/$SUITE/morph_peers.md" \
+    TETDEFORM_MORPH_MOTION_REPORT="/repo/build-chroot/$SUITE/morph_motion.md" PYTHONPATH=/repo/addon \
     python3 -m pytest -q -p no:cacheprovider tests/python
 
   phase "Blender tests (blender -b)"
