@@ -191,6 +191,7 @@ def drive_keys(obj, names, property_name, knots, first):
     at its own knot. Simple expressions (no Python), so the drivers run in files opened without
     Auto Run Python Scripts."""
     keys = obj.data.shape_keys
+    knots = [float(k) for k in knots]  # numpy 2's repr of its floats is a call: not simple
     for number, name in enumerate(names, start=first):
         curve = keys.key_blocks[name].driver_add("value")
         driver = curve.driver
