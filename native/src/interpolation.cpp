@@ -81,11 +81,11 @@ void checkAnchors(const std::vector<int>& anchors, const Points& blend) {
         "(or give none: the blend is then aligned rigidly)");
 }
 
-// The solve of one blend; the shared core of interpolate() and morphSequence().
+// The solve of one blend (interpolate()): unanchored, aligned rigidly onto the states.
 SolveResult solveBlend(const TetMesh& mesh, std::vector<Term> terms,
                        const std::vector<Points>& states, const std::vector<double>& weights,
                        const std::vector<int>& anchors, const Points& start,
-                       const InterpolationOptions& opt, bool align) {
+                       const InterpolationOptions& opt) {
   const Objective objective(mesh, std::move(terms), opt.metric, opt.volume_stiffness);
   Constraints c;
   if (anchors.empty()) {
@@ -97,7 +97,7 @@ SolveResult solveBlend(const TetMesh& mesh, std::vector<Term> terms,
     c.addHandle(anchors, targets);
   }
   SolveResult r = solve(objective, c, start, opt.solver);
-  if (align && anchors.empty() && r.status != Status::InvalidInput)
+  if (anchors.empty() && r.status != Status::InvalidInput)
     alignRigidly(r.positions, states, weights, vertexVolumes(mesh));
   return r;
 }
@@ -250,7 +250,7 @@ SolveResult interpolate(const TetMesh& mesh, const std::vector<Points>& states,
                         const std::vector<int>& anchors, const InterpolationOptions& options) {
   std::vector<Term> terms = interpolationTerms(mesh, states, weights);
   checkAnchors(anchors, blendPositions(states, weights));
-  return solveBlend(mesh, std::move(terms), states, weights, anchors, start, options, true);
+  return solveBlend(mesh, std::move(terms), states, weights, anchors, start, options);
 }
 
 bool CrossfadeError::within(double tolerance) const {
@@ -365,13 +365,16 @@ class Morph {
     return s;
   }
 
-  // The energy of segment i's blend at t at X (#V by 3).
-  double blendEnergy(int i, double t, const Points& X) {
+  // Segment i's blend at t as an Objective.
+  Objective blendObjective(int i, double t) {
     std::vector<Term> terms = segment(i).terms;
     const std::vector<double> w = termWeights(i, t);
     for (size_t k = 0; k < terms.size(); ++k) terms[k].weight = w[k];
-    return Objective(mesh_, std::move(terms), opt_.metric, opt_.volume_stiffness).energy(X);
+    return Objective(mesh_, std::move(terms), opt_.metric, opt_.volume_stiffness);
   }
+
+  // The energy of segment i's blend at t at X (#V by 3).
+  double blendEnergy(int i, double t, const Points& X) { return blendObjective(i, t).energy(X); }
 
   // Anchors at the blend of their positions at t, or the rigid pins.
   Constraints constraints(int i, double t, const std::vector<CoordinatePin>& pins) const {
@@ -393,13 +396,9 @@ class Morph {
   void place(int i, double t, const Points& start) {
     Segment& s = segment(i);
     if (!s.session || (anchors_.empty() && pinConditioning(start, s.pins) < 0.5)) {
-      std::vector<Term> terms = s.terms;
-      const std::vector<double> w = termWeights(i, t);
-      for (size_t k = 0; k < terms.size(); ++k) terms[k].weight = w[k];
       s.pins = anchors_.empty() ? rigidPins(start) : std::vector<CoordinatePin>{};
-      s.session = std::make_unique<Session>(
-          Objective(mesh_, std::move(terms), opt_.metric, opt_.volume_stiffness),
-          constraints(i, t, s.pins), start, opt_.solver);
+      s.session = std::make_unique<Session>(blendObjective(i, t), constraints(i, t, s.pins),
+                                            start, opt_.solver);
     } else {
       s.session->setTermWeights(termWeights(i, t));
       if (!anchors_.empty()) s.session->setConstraints(constraints(i, t, s.pins));
