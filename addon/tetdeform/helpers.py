@@ -165,15 +165,39 @@ def remove_bind(obj):
     del obj[BIND_KEY]
 
 
-def control_motion(handle):
-    """The control's world-space motion since bind (4x4 numpy)."""
-    return np.array(handle.control.matrix_world @ handle.bind_matrix.inverted())
+def control_matrix(handle):
+    """World matrix (mathutils 4x4) of the handle's control: the control object's, or with an
+    armature and a bone named, that bone's pose (as the Child Of constraint reads it). Raises
+    KeyError when the bone does not exist."""
+    control = handle.control
+    if handle.bone and control.type == 'ARMATURE':
+        bone = control.pose.bones.get(handle.bone)
+        if bone is None:
+            raise KeyError(handle.bone)
+        return control.matrix_world @ bone.matrix
+    return control.matrix_world.copy()
+
+
+def record_rest(handle):
+    """Makes the control's current pose, relative to the handle's object, the handle's rest."""
+    handle.bind_matrix = control_matrix(handle)
+    handle.bind_object_matrix = handle.id_data.matrix_world
+
+
+def _bind_object_matrix(obj, handle):
+    m = Matrix(handle.bind_object_matrix)
+    # A zero matrix: a handle recorded before the object's matrix was kept with it. Those were
+    # solved relative to wherever the object is now, which this keeps.
+    return obj.matrix_world if m.determinant() == 0 else m
 
 
 def handle_transform(obj, handle):
-    """The control's motion since bind as a 4x4 transform of the object's local space."""
-    to_world = obj.matrix_world
-    return np.array(to_world.inverted() @ Matrix(control_motion(handle)) @ to_world)
+    """The control's motion since bind relative to obj, as a 4x4 transform (numpy) of obj's
+    local space: O_now^-1 C_now C_bind^-1 O_bind, with C the control's and O the object's world
+    matrices. A control that moves along with the object (parented to it, or both moved by their
+    rig) moves no handle, as for a Hook."""
+    motion = control_matrix(handle) @ handle.bind_matrix.inverted()
+    return np.array(obj.matrix_world.inverted() @ motion @ _bind_object_matrix(obj, handle))
 
 
 def partial_transform(transform, weight, pivot):
@@ -216,6 +240,16 @@ class SolveFrame:
     def transform(self, object_transform):
         """A 4x4 transform of object space as a transform of the solve frame."""
         return self._homogeneous @ object_transform @ np.linalg.inv(self._homogeneous)
+
+    def from_frame(self, other, frame_points, frame_transforms):
+        """Points (n, 3) and 4x4 transforms (None kept) of another solve frame of the same
+        object (an earlier frame of a bake whose object turned or scaled since) in this one."""
+        if np.array_equal(self.linear, other.linear):
+            return frame_points, frame_transforms
+        to_object = np.linalg.inv(other._homogeneous)
+        return (self.points(other.object_points(frame_points)),
+                [None if t is None else self.transform(to_object @ t @ other._homogeneous)
+                 for t in frame_transforms])
 
     def tet_mesh(self, object_mesh):
         """The object-space TetMesh in the solve frame (a mirroring frame reorders the tets'

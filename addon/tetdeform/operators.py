@@ -238,27 +238,37 @@ class CachedReads(Reads):
                           lambda: super(CachedReads, self).group(obj, name, role))
 
 
-def _control(handle):
-    """The handle's control object, refused when missing, deleted or degenerate."""
+def _control_motion(obj, handle):
+    """helpers.handle_transform of the handle, refused when its control is missing, deleted,
+    names a missing bone, or mirrors or flattens the handle."""
     name = handle.vertex_group
     control = handle.control
     if control is None:
-        raise UserError(f"Handle '{name}' has no control object: pick an Empty")
+        raise UserError(f"Handle '{name}' has no control object: pick an Empty, or an armature "
+                        "and one of its bones")
     if not control.users_scene:  # deleted (X) but kept alive by the handle's pointer
         raise UserError(f"The control '{control.name}' of handle '{name}' is in no scene (was it "
                         "deleted?): pick another control")
-    motion = helpers.control_motion(handle)
+    try:
+        motion = helpers.handle_transform(obj, handle)
+    except KeyError:
+        raise UserError(f"The armature '{control.name}' of handle '{name}' has no bone "
+                        f"'{handle.bone}': pick one of its bones") from None
+    if handle.bone and control.type == 'ARMATURE':
+        control_name = f"bone '{handle.bone}' of '{control.name}'"
+    else:
+        control_name = f"control '{control.name}'"
     if not np.isfinite(motion).all():
-        raise UserError(f"The transform of the control '{control.name}' is not finite")
+        raise UserError(f"The transform of the {control_name} is not finite")
     det = np.linalg.det(motion[:3, :3])
     if det < 0:
-        raise UserError(f"The control '{control.name}' of handle '{name}' is mirrored since bind "
+        raise UserError(f"The {control_name} of handle '{name}' is mirrored since bind "
                         "(a negative scale): the handle would be turned inside out, which no "
                         "mesh can follow without inverting. Give it positive scales")
     if not abs(det) > 1e-12:
-        raise UserError(f"The control '{control.name}' of handle '{name}' is scaled to zero: "
+        raise UserError(f"The {control_name} of handle '{name}' is scaled to zero: "
                         "it would flatten the handle")
-    return control
+    return motion
 
 
 def object_handles(obj, frame, rest, reads):
@@ -269,9 +279,9 @@ def object_handles(obj, frame, rest, reads):
     for number, handle in enumerate(obj.tetdeform.handles, start=1):
         if not handle.vertex_group:
             raise UserError(f"Handle {number} has no vertex group")
-        _control(handle)
+        motion = _control_motion(obj, handle)
         members, weights = reads.group(obj, handle.vertex_group, "handle")
-        transform = frame.transform(helpers.handle_transform(obj, handle))
+        transform = frame.transform(motion)
         pivot = frame.points(rest[members]).mean(axis=0)
         levels = np.round(weights * _WEIGHT_LEVELS).astype(int)
         for level in np.unique(levels)[::-1]:
@@ -338,14 +348,17 @@ def _check_result_key(obj):
         raise UserError("Choose a result shape key name other than the Basis key's")
 
 
-def _warm_start(problem_mesh, names, start):
-    """(start positions, from_transforms) continuing from an earlier result of the same bind."""
+def _warm_start(problem_mesh, frame, names, start):
+    """(start positions, from_transforms) in the solve frame `frame`, continuing from an earlier
+    result of the same bind: solved in the object's solve frame then, which differs when the
+    object turned or scaled since (a rig's root carrying it)."""
     if not isinstance(start, api.DeformResult):
         raise TypeError("start must be the DeformResult of an earlier solve of this object")
     if start.positions.shape != problem_mesh.vertices.shape:
         raise UserError("The earlier result belongs to another bind: solve from rest")
     reached = dict(zip(start.problem.handle_names, start.problem.transforms))
-    return start.positions, [reached.get(name) for name in names]
+    return frame.from_frame(start.problem.solve_frame, start.positions,
+                            [reached.get(name) for name in names])
 
 
 def gather(obj, start=None, reads=None):
@@ -379,7 +392,7 @@ def gather(obj, start=None, reads=None):
         raise UserError(f"Volume Stiffness works with LSD and IMR: set it to 0 for "
                         f"{settings.metric}")
     positions, from_transforms = (None, None) if start is None else \
-        _warm_start(mesh, names, start)
+        _warm_start(mesh, frame, names, start)
     from . import learning  # it builds on this module
     examples, example_rest, example_labels = learning.examples(obj, mesh, embedding, frame,
                                                                settings.metric.lower())
@@ -537,8 +550,17 @@ class _MeshOperator:
 
 def _moved_controls(obj):
     """Names of the handle controls that are away from their rest pose."""
-    return [h.control.name for h in obj.tetdeform.handles if h.control is not None
-            and not np.allclose(helpers.control_motion(h), np.eye(4), atol=1e-9)]
+    moved = []
+    for handle in obj.tetdeform.handles:
+        if handle.control is None:
+            continue
+        try:
+            still = np.allclose(helpers.handle_transform(obj, handle), np.eye(4), atol=1e-9)
+        except KeyError:  # a missing bone: Solve says so
+            continue
+        if not still:
+            moved.append(handle.control.name)
+    return moved
 
 
 class OBJECT_OT_tetdeform_bind(_MeshOperator, Operator):
@@ -658,8 +680,11 @@ class OBJECT_OT_tetdeform_handle_rest(_MeshOperator, Operator):
                 settings.handles[settings.active_handle].control is None:
             self.report({'ERROR'}, "Pick a handle with a control first")
             return {'CANCELLED'}
-        handle = settings.handles[settings.active_handle]
-        handle.bind_matrix = handle.control.matrix_world
+        try:
+            helpers.record_rest(settings.handles[settings.active_handle])
+        except KeyError as error:
+            self.report({'ERROR'}, f"The armature has no bone {error}: pick one of its bones")
+            return {'CANCELLED'}
         return {'FINISHED'}
 
 

@@ -6,13 +6,19 @@ from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProp
                        FloatVectorProperty, IntProperty, PointerProperty, StringProperty)
 from bpy.types import PropertyGroup
 
+from . import helpers
+
 _IDENTITY = tuple(tuple(float(row == column) for column in range(4)) for row in range(4))
+_ZERO = tuple(tuple(0.0 for _column in range(4)) for _row in range(4))
 
 
 def _control_changed(self, _context):
     # Like the Hook modifier: the handle follows the control relative to where it is now.
     if self.control is not None:
-        self.bind_matrix = self.control.matrix_world
+        try:
+            helpers.record_rest(self)
+        except KeyError:  # a bone not typed in full yet: Solve names it
+            pass
 
 
 class TetDeformHandle(PropertyGroup):
@@ -23,9 +29,16 @@ class TetDeformHandle(PropertyGroup):
     control: PointerProperty(
         name="Control", type=bpy.types.Object, update=_control_changed,
         description="Object (usually an Empty) whose motion since bind moves the handle vertices")
+    bone: StringProperty(
+        name="Bone", update=_control_changed,
+        description="With an armature as the control: the bone whose pose moves the handle")
     bind_matrix: FloatVectorProperty(
         name="Bind Matrix", size=(4, 4), subtype='MATRIX', default=_IDENTITY,
-        description="World matrix of the control when it was bound")
+        description="World matrix of the control (or its bone) when it was bound")
+    bind_object_matrix: FloatVectorProperty(
+        name="Bind Object Matrix", size=(4, 4), subtype='MATRIX', default=_ZERO,
+        description="World matrix of the deformed object when the control was bound: the "
+                    "handle follows the control's motion relative to the object")
 
 
 class TetDeformSettings(PropertyGroup):

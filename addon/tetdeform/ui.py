@@ -36,7 +36,13 @@ class OBJECT_UL_tetdeform_handles(UIList):
         row.label(text=item.vertex_group or "(no group)", icon='GROUP_VERTEX')
         missing = item.control is None or not item.control.users_scene
         row.alert = missing
-        row.label(text="(no control)" if missing else item.control.name, icon='EMPTY_AXIS')
+        if missing:
+            row.label(text="(no control)", icon='EMPTY_AXIS')
+        elif item.control.type == 'ARMATURE' and item.bone:
+            row.alert = item.bone not in item.control.data.bones
+            row.label(text=f"{item.control.name}: {item.bone}", icon='BONE_DATA')
+        else:
+            row.label(text=item.control.name, icon='EMPTY_AXIS')
 
 
 class _Sidebar:
@@ -114,6 +120,8 @@ class VIEW3D_PT_tetdeform_handles(_Sidebar, Panel):
             handle = settings.handles[settings.active_handle]
             _labelled(layout, "Group", handle, "vertex_group", (obj, "vertex_groups"))
             _labelled(layout, "Control", handle, "control")
+            if handle.control is not None and handle.control.type == 'ARMATURE':
+                _labelled(layout, "Bone", handle, "bone", (handle.control.data, "bones"))
             layout.operator("object.tetdeform_handle_rest", icon='ARMATURE_DATA')
         if obj.data.shape_keys is not None:
             _labelled(layout, "Key", settings, "handle_shape_key",

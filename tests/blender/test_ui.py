@@ -99,4 +99,10 @@ bpy.ops.object.tetdeform_example_toggle(key="Twist")
 scene.solve(bar)
 labels = [text for kind, text in draw_all(bpy.context) if kind == "label"]
 check("Rest" in labels and "Twist" in labels, "Last Solve lists the learned weights")
+check(("prop_search", "bone") not in draw_all(bpy.context), "an Empty control has no Bone field")
+rig = bpy.data.objects.new("Rig", bpy.data.armatures.new("Rig"))
+bpy.context.collection.objects.link(rig)
+bar.tetdeform.handles[0].control = rig
+check(("prop_search", "bone") in draw_all(bpy.context),
+      "an armature control shows the Bone field, searched among its bones")
 print("test_ui: all passed")
