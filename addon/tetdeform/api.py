@@ -56,7 +56,8 @@ __all__ = ["TetMesh", "Embedding", "Deformation", "DeformResult", "CancelToken",
            "DEFAULT_VOLUME_STIFFNESS", "tetrahedralize", "cage", "embed", "deform", "metrics",
            "check_surface", "bar", "boundary_faces", "vertex_distortion", "region_scale",
            "CompatibleState", "MorphResult", "compatible_state", "fit_cage", "interpolate",
-           "morph_sequence", "deformation_gradients", "transfer", "meshik", "Session"]
+           "morph_sequence", "deformation_gradients", "transfer", "rigid_fit", "meshik",
+           "Session"]
 
 METRICS = tuple(_native.metric_names())  # "lsd", "imr", "arap", "stretch"
 # The volume_stiffness to offer when volume matters: the bar's +-37.5% stretch keeps its volume
@@ -1122,12 +1123,13 @@ def _edge_matrices(X, tets):
 
 
 def _overlap_gradients(source, source_deformed, target, G):
-    """(per-target-tet gradients, how many target tets reach outside the source): the target's
-    rest vertices follow the source's deformation through their embedding in the source's rest
-    tets, and each target tet takes the gradient of that map over the whole tet. (Sampling G at
-    target centroids instead lost 16 of 90 degrees of a bend on a differently tetrahedralized
-    bar: a point sample misses how the source's strain varies across the target tet.) Where the
-    extrapolated map flattens or inverts a tet, the source tet nearest its centroid gives G."""
+    """(per-target-tet gradients, the target's rest vertices moved (#V, 3), how many target tets
+    reach outside the source): the target's rest vertices follow the source's deformation
+    through their embedding in the source's rest tets, and each target tet takes the gradient of
+    that map over the whole tet. (Sampling G at target centroids instead lost 16 of 90 degrees
+    of a bend on a differently tetrahedralized bar: a point sample misses how the source's strain
+    varies across the target tet.) Where the extrapolated map flattens or inverts a tet, the
+    source tet nearest its centroid gives G."""
     placed = embed(source, target.vertices)
     moved = placed.apply(source_deformed)
     A = _edge_matrices(target.vertices, target.tets)
@@ -1138,7 +1140,7 @@ def _overlap_gradients(source, source_deformed, target, G):
     if bad.any():
         centroids = target.vertices[target.tets[bad]].mean(axis=1)
         H[bad] = G[embed(source, centroids).tet]
-    return np.ascontiguousarray(H), int(reaching_out.sum())
+    return np.ascontiguousarray(H), moved, int(reaching_out.sum())
 
 
 def transfer(source, source_deformed, target, anchors=None, correspondence="compatible",
@@ -1153,8 +1155,10 @@ def transfer(source, source_deformed, target, anchors=None, correspondence="comp
     through their embedding in the source's tets, and each target tet takes the gradient of that
     map (stats["unmatched"] counts the target tets reaching outside the source, where it is
     extrapolated). anchors:
-    target vertices kept at rest; without them the rigid motion is pinned and the result moved
-    rigidly as the source moved as a whole (its volume-weighted best fit). The gradients are
+    target vertices kept at rest; without them the result is moved rigidly onto where the
+    source's deformation carries the target's rest vertices (compatible: each by its source
+    vertex's displacement; overlap: through the embedding), each vertex's misfit relative to
+    how far it is carried, so what the source leaves in place stays in place. The gradients are
     followed from the identity in steps of at most max_step_degrees of rotation. Returns a
     DeformResult (stats as deform's, plus unmatched and steps)."""
     for name, mesh in (("source", source), ("target", target)):
@@ -1163,13 +1167,15 @@ def transfer(source, source_deformed, target, anchors=None, correspondence="comp
     G = deformation_gradients(source, source_deformed)
     unmatched = 0
     if correspondence == "compatible":
-        if source.num_tets != target.num_tets or not np.array_equal(
-                np.sort(source.tets, axis=1), np.sort(target.tets, axis=1)):
+        if source.num_tets != target.num_tets or source.num_vertices != target.num_vertices \
+                or not np.array_equal(np.sort(source.tets, axis=1), np.sort(target.tets, axis=1)):
             raise ValueError("compatible transfer needs the same tets in source and target "
                              f"({source.num_tets} and {target.num_tets} tets): make the target's "
                              "tets with compatible_state, or use correspondence='overlap'")
+        moved = target.vertices + (np.asarray(source_deformed, dtype=np.float64) -
+                                   source.vertices)
     elif correspondence == "overlap":
-        G, unmatched = _overlap_gradients(source, source_deformed, target, G)
+        G, moved, unmatched = _overlap_gradients(source, source_deformed, target, G)
     else:
         raise ValueError(f"unknown correspondence {correspondence!r}: choose compatible or "
                          "overlap")
@@ -1177,14 +1183,7 @@ def transfer(source, source_deformed, target, anchors=None, correspondence="comp
         raise ValueError(f"max_step_degrees must be > 0, got {max_step_degrees!r}")
     idx = np.zeros(0, dtype=np.int32) if anchors is None else \
         _vertex_set(anchors, "anchors", target.num_vertices)
-    if len(idx):
-        reference = target.vertices
-    else:
-        weights = _native.vertex_volumes(source._native)
-        fit = _native.rigid_fit(source.vertices, np.ascontiguousarray(source_deformed,
-                                                                      dtype=np.float64), weights)
-        reference = target.vertices @ fit[:3, :3].T + fit[:3, 3]
-    r = _native.transfer(target._native, np.ascontiguousarray(G), idx, reference,
+    r = _native.transfer(target._native, np.ascontiguousarray(G), idx, moved,
                          _metric(metric), float(max_step_degrees), _solver_options(options),
                          cancel)
     if r["status"] == "invalid_input":
@@ -1198,6 +1197,20 @@ def transfer(source, source_deformed, target, anchors=None, correspondence="comp
     usable = r["status"] in _USABLE
     positions = r["positions"] if usable else target.vertices
     return DeformResult(positions, positions, stats, quality["tet_energy"], r["energy_history"])
+
+
+def rigid_fit(points, reference, weights=None):
+    """The 4x4 rigid motion that best moves points (#P, 3) onto reference (#P, 3) in the least
+    squares sense (Kabsch), point i weighted by weights[i] (#P values > 0; default all 1): how a
+    part of a result was placed, apart from how it changed shape."""
+    P = _points(points, "points")
+    Q = _points(reference, "reference", len(P))
+    w = np.ones(len(P)) if weights is None else np.asarray(weights, dtype=np.float64).ravel()
+    if len(P) == 0:
+        raise ValueError("rigid_fit needs at least one point")
+    if w.shape != (len(P),) or not (np.isfinite(w).all() and (w > 0).all()):
+        raise ValueError(f"weights must be {len(P)} finite values > 0")
+    return _native.rigid_fit(P, Q, w.tolist())
 
 
 # --- the deformation learning baseline: MeshIK (Sumner et al. 2005) ------------------------

@@ -46,6 +46,7 @@ class TetDeformTransferSettings(PropertyGroup):
     stat_seconds: StringProperty(name="Time")
     stat_unmatched: IntProperty(name="Unmatched Tets")
     stat_tets: IntProperty(name="Target Tets")
+    stat_inverted: IntProperty(name="Inverted Tets")
     stat_volume: StringProperty(name="Volume Ratios")
 
 
@@ -301,6 +302,7 @@ class TransferRun:
         settings.stat_seconds = f"{time.perf_counter() - self._started:.2f} s"
         settings.stat_tets = self.target.mesh.num_tets
         settings.stat_unmatched = max(r.stats["unmatched"] for r in self.results)
+        settings.stat_inverted = sum(r.stats["inverted"] for r in self.results)
         ratios = [r.stats["volume_ratio"] for r in self.results]
         settings.stat_volume = (", ".join(f"{v:.3f}" for v in ratios) if len(ratios) <= 3
                                 else f"{min(ratios):.3f} to {max(ratios):.3f}")
@@ -345,6 +347,7 @@ class VIEW3D_PT_tetdeform_transfer(ui._Sidebar, Panel):
                 ("Keys", str(settings.stat_keys)), ("Time", settings.stat_seconds),
                 ("Target tets", str(settings.stat_tets)),
                 ("Unmatched", str(settings.stat_unmatched)),
+                ("Inverted tets", str(settings.stat_inverted)),
                 ("Volume", settings.stat_volume)])
 
 

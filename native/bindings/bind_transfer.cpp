@@ -44,8 +44,6 @@ void bindTransfer(py::module_& m) {
       },
       py::arg("mesh"), py::arg("deformed"),
       "(#T, 3, 3) per-tet A(deformed) A(rest)^-1; ValueError on an inverted tet.");
-  m.def("vertex_volumes", &vertexVolumes, py::arg("mesh"),
-        "Each vertex's share of the rest volume (#V values).");
   m.def("rigid_fit", &rigidFit, py::arg("X"), py::arg("reference"), py::arg("weights"),
         "The 4x4 rigid motion that best fits X (#V, 3) onto reference, weighted.");
   m.def(
@@ -70,7 +68,8 @@ void bindTransfer(py::module_& m) {
       py::arg("metric") = "lsd", py::arg("max_step_degrees") = 90.0,
       py::arg("options") = SolverOptions(), py::arg("cancel") = nullptr,
       "The deformed target whose tets take the gradients (#T, 3, 3) (Eq. 7); anchors stay, "
-      "without them the result is moved rigidly onto reference (#V, 3).");
+      "without them the result is moved rigidly onto reference (#V, 3): where the source's "
+      "deformation carries the target's rest, each misfit relative to how far it is carried.");
 }
 
 }  // namespace tetdeform::python

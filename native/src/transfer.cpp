@@ -19,6 +19,23 @@ double rotationDegrees(const Mat3& G) {
   return Eigen::AngleAxisd(R).angle() * 180.0 / M_PI;
 }
 
+// Vertex v's weight in the rigid fit onto `reference`: its volume over (d_v^2 + eps^2), d_v how
+// far the source carries it, eps 1e-3 of the volume-weighted RMS of d. A misfit then counts
+// relative to the source's own motion there, so the vertices the source leaves in place hold
+// the fit (a bent bar's fixed base stays). Weighted by volume alone, the target's differing
+// bend was averaged against the source's everywhere: the base of a bar twice as thick moved by
+// 0.08 of its length.
+std::vector<double> fitWeights(const TetMesh& target, const Points& reference) {
+  std::vector<double> w = vertexVolumes(target);
+  const Eigen::VectorXd d2 = (reference - target.rest()).rowwise().squaredNorm();
+  double moved = 0.0, volume = 0.0;
+  for (int v = 0; v < target.numVertices(); ++v) moved += w[v] * d2[v], volume += w[v];
+  if (!(moved > 0.0)) return w;  // the source did not move: every vertex alike
+  const double eps2 = 1e-6 * moved / volume;
+  for (int v = 0; v < target.numVertices(); ++v) w[v] /= d2[v] + eps2;
+  return w;
+}
+
 }  // namespace
 
 std::vector<Mat3> deformationGradients(const TetMesh& mesh, const Points& deformed) {
@@ -82,7 +99,7 @@ SolveResult transfer(const TetMesh& target, const std::vector<Mat3>& G,
     X = r.positions;
   }
   if (anchors.empty() && r.status != Status::InvalidInput)
-    alignRigidly(r.positions, {reference}, {1.0}, vertexVolumes(target));
+    alignRigidly(r.positions, {reference}, {1.0}, fitWeights(target, reference));
   r.iterations = iterations;
   r.cg_iterations = cg_iterations;
   r.total_seconds = seconds;

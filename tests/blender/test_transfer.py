@@ -48,9 +48,7 @@ def proportioned_copy(source, name, thickness):
 
 
 def tip_turn(rest, key, top):
-    P, Q = rest[top] - rest[top].mean(axis=0), key[top] - key[top].mean(axis=0)
-    U, _, Vt = np.linalg.svd(P.T @ Q)
-    R = (U @ np.diag([1, 1, np.sign(np.linalg.det(U @ Vt))]) @ Vt).T
+    R = addon.api.rigid_fit(rest[top], key[top])[:3, :3]
     return math.degrees(math.acos(np.clip((np.trace(R) - 1) / 2, -1, 1)))
 
 
@@ -77,7 +75,8 @@ def compatible():
               "its mesh and Basis are unchanged")
         turns[thickness] = tip_turn(target_rest, positions(target, "Bend"), top)
         stats = target.tetdeform_transfer
-        check(stats.stat_keys == 1 and stats.stat_unmatched == 0, "one key, every tet matched")
+        check(stats.stat_keys == 1 and stats.stat_unmatched == 0 and stats.stat_inverted == 0,
+              "one key, every tet matched, 0 inverted")
     print(f"  tip turns: thinner {turns[0.67]:.1f}, source {source_turn:.1f}, "
           f"thicker {turns[1.5]:.1f} degrees")
     check(turns[1.5] < source_turn < turns[0.67],
@@ -134,6 +133,73 @@ def point_cache(source):
           np.abs(written[2] - positions(target, "Twist")).max() < 1e-5,
           "each frame is the transfer of the source's frame (as the keys are)")
     source.modifiers.remove(source.modifiers["Baked"])
+
+
+def base_motion(rest, key, base):
+    """(how far the base's best rigid fit moves it, how far its farthest vertex moves)."""
+    fit = addon.api.rigid_fit(rest[base], key[base])
+    return (np.linalg.norm(rest[base] @ fit[:3, :3].T + fit[:3, 3] - rest[base], axis=1).max(),
+            np.linalg.norm(key[base] - rest[base], axis=1).max())
+
+
+def sleeve(source, thickness):
+    """A bound bar over the lower half of the source, thickness times as wide, where it is."""
+    bpy.ops.mesh.tetdeform_bar_add(cells=(4, 4, 8), size=(thickness, thickness, 2.0))
+    obj = bpy.context.active_object
+    obj.name = f"Sleeve {thickness}"
+    obj.location = source.location
+    scene.bind(obj, 'TETRAHEDRALIZE', quality=2.0, max_volume=0.002)
+    obj.tetdeform_transfer.source = source
+    obj.tetdeform_transfer.shape_key = "Bend"
+    obj.tetdeform_transfer.correspondence = 'OVERLAP'
+    return obj
+
+
+def unanchored(source):
+    print("transfer: without anchors the target stays where the source does (issue 19)")
+    rest = positions(source)
+    base = np.flatnonzero(rest[:, 2] < 1e-4)
+    bent = positions(source, "Bend")
+    check(np.abs(bent[base] - rest[base]).max() == 0.0, "the source's bend keeps its base")
+    target = proportioned_copy(source, "Unanchored", 2.0)
+    target.tetdeform.anchor_group = ""
+    target.tetdeform_transfer.source = source
+    target.tetdeform_transfer.shape_key = "Bend"
+    transfer()
+    target_rest, free = positions(target), positions(target, "Bend")
+    check(target.tetdeform_transfer.stat_inverted == 0, "0 inverted tets")
+    placement, farthest = base_motion(target_rest, free, base)
+    top = np.flatnonzero(rest[:, 2] > 4 - 1e-4)
+    target.tetdeform.anchor_group = "Bottom"
+    transfer()
+    turns = [tip_turn(target_rest, key, top) for key in (free, positions(target, "Bend"))]
+    print(f"  2x thick, Same Topology: base placed within {placement:.2e}, farthest base vertex "
+          f"{farthest:.2e} (length 4); tip turn {turns[0]:.1f} degrees, anchored {turns[1]:.1f}")
+    check(placement < 1e-3 * 4 and farthest < 5e-3 * 4,
+          "its base stays (within 1e-3 of the length; its own warp, not held flat, within 5e-3)")
+    check(abs(turns[0] - turns[1]) < 1.0, "it bends as the anchored transfer does")
+    ring = np.flatnonzero(np.abs(rest[:, 2] - 2.0) < 1e-4)
+    source_turn = tip_turn(rest, bent, ring)
+    # Outside the source (the 2x sleeve's base corners) its map is extrapolated to first order
+    # from the nearest tet, off by about curvature x tet size x distance outside (1.3e-2 L).
+    for thickness, bound in ((0.5, 1e-3), (2.0, 2e-2)):
+        obj = sleeve(source, thickness)
+        transfer()
+        sleeve_rest, key = positions(obj), positions(obj, "Bend")
+        check(obj.tetdeform_transfer.stat_inverted == 0, "0 inverted tets")
+        sleeve_base = np.flatnonzero(sleeve_rest[:, 2] < 1e-4)
+        _placement, moved = base_motion(sleeve_rest, key, sleeve_base)
+        sleeve_top = np.flatnonzero(sleeve_rest[:, 2] > 2 - 1e-4)
+        turn = tip_turn(sleeve_rest, key, sleeve_top)
+        shift = np.linalg.norm(key[sleeve_top].mean(axis=0) - bent[ring].mean(axis=0))
+        print(f"  sleeve {thickness}x, Overlap ({obj.tetdeform_transfer.stat_unmatched} of "
+              f"{obj.tetdeform_transfer.stat_tets} tets outside): base moved {moved:.2e}; top "
+              f"turned {turn:.2f} degrees, off the source's middle by {shift:.2e} "
+              f"(source {source_turn:.2f} there)")
+        check(moved < bound * 4, f"the {thickness}x sleeve's base stays (within {bound:g} L)")
+        # The source's map is its tets' piecewise linear one: about 1e-2 off the exact bend.
+        check(shift < 1e-2 * 4 and abs(turn - source_turn) < 1.0,
+              "its top follows the source's middle")
 
 
 def overlap():
@@ -196,6 +262,7 @@ def errors(suzanne, dense):
 source = compatible()
 all_keys(source)
 point_cache(source)
+unanchored(source)
 suzanne, dense = overlap()
 errors(suzanne, dense)
 print("test_transfer: all passed")

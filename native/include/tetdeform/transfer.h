@@ -31,9 +31,11 @@ struct TransferOptions {
 };
 
 // The deformed target (#V by 3) from its rest, with target tet e given the gradient G[e] (#T of
-// them). Anchors stay at rest. Without anchors the rigid motions are pinned in each solve
-// (rigidPins) and the result is moved rigidly onto `reference` (#V by 3, e.g. the target's rest
-// moved as the source moved as a whole), weighted by vertex volume.
+// them). Anchors stay at rest. Without anchors the gradients fix the result up to a rigid
+// motion: each solve pins one (rigidPins), and the result is then moved by the rigid motion
+// that best fits it onto `reference` (#V by 3: where the source's deformation carries the
+// target's rest vertices), each vertex's misfit weighted by its volume and taken relative to how
+// far the source carries it, so that where the source does not move, the target does not.
 SolveResult transfer(const TetMesh& target, const std::vector<Mat3>& G,
                      const std::vector<int>& anchors, const Points& reference,
                      const TransferOptions& options = {});
