@@ -11,8 +11,8 @@
 # through their RPATH ($ORIGIN/lib). Blender 3.4-4.1 install the zip under Preferences > Add-ons >
 # Install, 4.2+ as an extension (Install from Disk).
 #
-# What stays a system dependency, and why: glibc (libc, libm, libmvec; each module needs glibc >= the
-# version printed below), libstdc++ and libgcc_s (every desktop Linux has them, and Blender
+# What stays a system dependency, and why: glibc (libc, libm, libmvec; the zip needs glibc >= the
+# version printed at the end), libstdc++ and libgcc_s (every desktop Linux has them, and Blender
 # itself links them), and libgomp: Blender may already have an OpenMP runtime loaded, and a
 # second copy of one in the same process is what OpenMP warns against.
 #
@@ -94,15 +94,32 @@ rm -f "$ZIP"
 (cd "$stage" && zip -qr "$OLDPWD/$ZIP" tetdeform)
 names=("${modules[@]##*/}")
 echo "package: wrote $ZIP (${names[*]}, bundling ${bundled[*]})"
-# The newest symbol versions each needs of what stays on the system (docs/addon.md states them).
-newest() { local pattern="$1"; shift; objdump -T "$@" 2>/dev/null | grep -o "$pattern" | sort -V -u | tail -n1; }
-libs=("$stage"/tetdeform/lib/*.so*)
-for module in "${modules[@]}"; do
-  glibc="$(newest 'GLIBC_[0-9.]*' "$module" "$mesher" "${libs[@]}")"
-  glibcxx="$(newest 'GLIBCXX_[0-9.]*' "$module" "$mesher" "${libs[@]}")"
-  echo "package: ${module##*/} needs $glibc or newer, libstdc++ with $glibcxx," \
-       "libgcc_s and libgomp from the system"
-done
+# The newest glibc and libstdc++ symbol versions that any binary in the zip needs (the modules,
+# the mesher, every bundled library), and which symbols need them: the system must have those.
+# docs/addon.md and README.md state the figure; tests/install/zip_install.sh checks they agree.
+elves=()
+while IFS= read -r -d '' file; do
+  [ "$(head -c 4 "$file")" = $'\x7fELF' ] && elves+=("$file")
+done < <(find "$stage" -type f -print0)
+newest() {  # prefix (GLIBC or GLIBCXX): "<prefix>_<version> <symbol> in <file>, ..."
+  local rows top
+  rows="$(for file in "${elves[@]}"; do
+            objdump -T "$file" | awk -v file="${file##*/}" -v pattern="[(]$1_[0-9.]+[)]" \
+              '/[*]UND[*]/ && match($0, pattern) {print substr($0, RSTART + 1, RLENGTH - 2), $NF, file}'
+          done | sort -V)"
+  [ -n "$rows" ] || { echo "package: objdump -T found no $1_ symbol versions" >&2; exit 1; }
+  top="${rows##*$'\n'}"
+  top="${top%% *}"
+  awk -v v="$top" '$1 == v {print $2, $3}' <<<"$rows" | while read -r symbol file; do
+    echo "$(c++filt "$symbol") in $file"
+  done | paste -sd, - | sed "s/,/, /g; s/^/$top /"
+}
+glibc="$(newest GLIBC)"
+glibcxx="$(newest GLIBCXX)"
+version="${glibc%% *}"
+echo "package: the zip's ${#elves[@]} binaries need glibc ${version#GLIBC_} or newer" \
+     "(${glibc/ /: }) and libstdc++ with ${glibcxx%% *} (${glibcxx#* }), libgcc_s and libgomp" \
+     "from the system"
 
 if [ "$extension" = 1 ]; then
   EXT="dist/tetdeform-$VERSION-extension.zip"

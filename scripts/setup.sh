@@ -8,9 +8,10 @@ cd "$(dirname "$0")/.."
 # debootstrap: scripts/test-chroot.sh makes Debian 13 and unstable chroots with it (Blender 4.3, 5.2).
 # xvfb, xauth: the GUI tests (tests/gui) run Blender's real window on a virtual X server.
 # ccache: the builds of a run, and of the next clone, reuse what was compiled (native/ccache.cmake).
+# binutils: objdump and c++filt, with which package.sh measures the glibc the zip needs.
 PACKAGES=(g++ cmake ninja-build libeigen3-dev libtet1.5-dev pybind11-dev python3-dev python3-numpy
           python3-pytest libsuitesparse-dev libopenblas0-openmp libgtest-dev blender zip
-          unzip ccache debootstrap clang-14 libclang-rt-14-dev libomp-14-dev xvfb xauth)  # clang: libFuzzer (fuzz.sh)
+          unzip ccache binutils debootstrap clang-14 libclang-rt-14-dev libomp-14-dev xvfb xauth)  # clang: libFuzzer (fuzz.sh)
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
