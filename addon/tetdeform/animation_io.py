@@ -35,21 +35,87 @@ def _value_path(name):
     return f'key_blocks["{bpy.utils.escape_identifier(name)}"].value'
 
 
+def _value_paths(prefix):
+    """The data paths of the values of keys '<prefix> <number>' (owned_keys' names), as a
+    pattern: their F-curves and drivers outlive keys removed by hand."""
+    return re.compile(r'key_blocks\["' + re.escape(bpy.utils.escape_identifier(prefix))
+                      + r' -?\d+"\]\.value')
+
+
+def _remove_curves(keys, doomed):
+    """Removes the F-curves and drivers of the Key datablock `keys` whose data path
+    doomed(path) accepts."""
+    animation = keys.animation_data
+    if animation is None:
+        return
+    for curves in (fcurves(keys), animation.drivers):
+        if curves is None:
+            continue
+        for curve in [c for c in curves if doomed(c.data_path)]:
+            curves.remove(curve)
+    # Untagged, the next evaluation still runs the evaluated copy's removed drivers (and
+    # reports those of missing keys as invalid once more).
+    keys.update_tag()
+
+
 def remove_keys(obj, names):
     """Removes the shape keys `names` with their F-curves and drivers; other keys stay."""
     keys = obj.data.shape_keys
     if keys is None or not names:
         return
-    paths = {_value_path(name) for name in names}
-    animation = keys.animation_data
-    if animation is not None:
-        for curves in (fcurves(keys), animation.drivers):
-            if curves is None:
-                continue
-            for curve in [c for c in curves if c.data_path in paths]:
-                curves.remove(curve)
+    _remove_curves(keys, {_value_path(name) for name in names}.__contains__)
     for name in names:
         obj.shape_key_remove(keys.key_blocks[name])
+
+
+def orphaned_curves(obj, prefix):
+    """The F-curves and drivers left of keys '<prefix> <number>' that are gone: Blender's
+    shape_key_remove (the UI's too) keeps a removed key's animation, and its driver is then
+    invalid, reported on every evaluation."""
+    keys = obj.data.shape_keys
+    if keys is None or keys.animation_data is None:
+        return []
+    pattern, present = _value_paths(prefix), {_value_path(k.name) for k in keys.key_blocks}
+    return [curve for curves in (fcurves(keys), keys.animation_data.drivers)
+            if curves is not None for curve in curves
+            if curve.data_path not in present and pattern.fullmatch(curve.data_path)]
+
+
+def remove_orphaned(obj, prefix):
+    """Removes what orphaned_curves finds; returns how many F-curves and drivers."""
+    orphans = orphaned_curves(obj, prefix)
+    paths = {curve.data_path for curve in orphans}
+    if paths:
+        _remove_curves(obj.data.shape_keys, paths.__contains__)
+    return len(orphans)
+
+
+def remove_owned(obj, prefix):
+    """Removes obj's keys '<prefix> <number>' with their F-curves and drivers, and those left
+    of such keys removed by hand (orphaned_curves); other keys and their animation stay.
+    Returns (keys, orphaned curves) removed."""
+    orphans = remove_orphaned(obj, prefix)
+    names = owned_keys(obj, prefix)
+    remove_keys(obj, names)
+    return len(names), orphans
+
+
+def property_path(name):
+    """The data path of the custom property `name`."""
+    return f'["{bpy.utils.escape_identifier(name)}"]'
+
+
+def remove_property(id_data, name):
+    """Removes id_data's custom property `name` with the F-curve animating it (the action and
+    its other F-curves stay); False if there was none."""
+    if name not in id_data.keys():
+        return False
+    curves = fcurves(id_data)
+    curve = curves.find(property_path(name)) if curves is not None else None
+    if curve is not None:
+        curves.remove(curve)
+    del id_data[name]
+    return True
 
 
 def add_keys(obj, names, positions):
@@ -127,8 +193,7 @@ def property_values(id_data, name, frames):
     at each frame, or its current value at every frame when no (unmuted) F-curve animates it.
     No frame is set for it, so nothing else is evaluated."""
     curves = fcurves(id_data)
-    curve = (curves.find(f'["{bpy.utils.escape_identifier(name)}"]') if curves is not None
-             else None)
+    curve = curves.find(property_path(name)) if curves is not None else None
     if curve is None or curve.mute:
         return np.full(len(frames), float(id_data[name])), False
     return np.array([curve.evaluate(frame) for frame in frames], dtype=np.float64), True
@@ -202,7 +267,7 @@ def drive_keys(obj, names, property_name, knots, first):
         target = variable.targets[0]
         target.id_type = 'OBJECT'
         target.id = obj
-        target.data_path = f'["{bpy.utils.escape_identifier(property_name)}"]'
+        target.data_path = property_path(property_name)
         centre, u = knots[number], "min(max(u, 0), 1)"
         sides = []
         if number > 0:

@@ -10,7 +10,8 @@ as shape keys '<name> 001'.. relative to Basis. Each is driven by the object's c
 crossfade linearly and at each sample value the mesh is exactly that solved in-between. A
 crossfade shrinks what turns between two in-betweens, so more are added where it would miss
 the solved morph by more than the Crossfade Tolerance (checked at each gap's middle).
-Settings: Object.tetdeform_morph."""
+Clear Morph removes the keys, their drivers and the bake; Morph and the panel's button remove
+the drivers left of in-betweens deleted by hand. Settings: Object.tetdeform_morph."""
 import time
 
 import bpy
@@ -215,9 +216,7 @@ class MorphRun:
 
     def __init__(self, context, obj):
         settings = obj.tetdeform_morph
-        self.name = settings.name.strip()
-        if not self.name:
-            raise operators.UserError("Give the morph a Name (its slider and key prefix)")
+        self.name = _morph_name(obj)
         object_mesh, embedding, rest = operators.load_current_bind(obj)
         self.frame = operators._solve_frame(obj)
         mesh = self.frame.tet_mesh(object_mesh)
@@ -331,9 +330,17 @@ def _ensure_slider(obj, name):
 
 
 def remove_morph(obj, name):
-    """Removes the in-between keys of the morph `name` with their drivers (the slider and its
-    keyframes stay, so that rerunning keeps the animation)."""
-    animation_io.remove_keys(obj, animation_io.owned_keys(obj, name))
+    """Removes the in-between keys of the morph `name` with their drivers, and the drivers left
+    of in-betweens deleted by hand (the slider and its keyframes stay, so that rerunning keeps
+    the animation). Returns (keys, orphaned drivers) removed."""
+    return animation_io.remove_owned(obj, name)
+
+
+def _morph_name(obj):
+    name = obj.tetdeform_morph.name.strip()
+    if not name:
+        raise operators.UserError("Give the morph a Name (its slider and key prefix)")
+    return name
 
 
 # --- operators and panel ------------------------------------------------------------------
@@ -346,6 +353,66 @@ class OBJECT_OT_tetdeform_morph(animation_io.ModalJobs, operators._MeshOperator,
     bl_options = {'REGISTER', 'UNDO'}
 
     run_class = MorphRun
+
+
+class OBJECT_OT_tetdeform_morph_clear(operators._MeshOperator, Operator):
+    """Remove the morph: its in-between keys and their drivers (with those left of in-betweens
+    deleted by hand) and its bake. The slider and its keyframes stay unless Remove Slider, so
+    that morphing again plays the same animation"""
+    bl_idname = "object.tetdeform_morph_clear"
+    bl_label = "Clear Morph"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    remove_slider: BoolProperty(
+        name="Remove Slider", default=False,
+        description="Also remove the slider (the object's custom property) and its keyframes")
+    remove_bake: BoolProperty(
+        name="Remove Bake", default=True,
+        description="Also remove the Bake Morph frames (keys or Mesh Cache modifier; the .pc2 "
+                    "file stays), which would go on playing the morph")
+
+    def execute(self, context):
+        obj = context.active_object
+        try:
+            name = _morph_name(obj)
+        except operators.UserError as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        from . import morph_bake  # it builds on this module
+        baked = self.remove_bake and morph_bake.is_baked(obj, name)
+        if baked:
+            morph_bake.clear_bake(obj, name)
+        keys, orphans = remove_morph(obj, name)
+        slider = self.remove_slider and animation_io.remove_property(obj, name)
+        if not (keys or orphans or baked or slider):
+            self.report({'INFO'}, f"'{obj.name}' has no morph '{name}': nothing to clear")
+            return {'CANCELLED'}
+        obj.tetdeform_morph.has_stats = False
+        obj.data.update()
+        removed = [f"{keys} in-between keys with their drivers"] if keys else []
+        if orphans:
+            removed.append(f"{orphans} drivers of in-betweens deleted by hand")
+        if baked:
+            removed.append("its bake")
+        if slider:
+            removed.append("the slider and its keyframes")
+        self.report({'INFO'}, f"Cleared the morph '{name}' on '{obj.name}': "
+                              f"{', '.join(removed)}")
+        return {'FINISHED'}
+
+
+class OBJECT_OT_tetdeform_morph_clean(operators._MeshOperator, Operator):
+    """Remove the drivers left of the morph's in-between keys deleted by hand (each is invalid
+    and reported on every evaluation); the other in-betweens stay"""
+    bl_idname = "object.tetdeform_morph_clean"
+    bl_label = "Remove Broken Drivers"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def execute(self, context):
+        obj = context.active_object
+        removed = animation_io.remove_orphaned(obj, obj.tetdeform_morph.name.strip())
+        self.report({'INFO'}, f"Broken drivers removed from '{obj.name}': {removed}")
+        return {'FINISHED'}
 
 
 class OBJECT_OT_tetdeform_morph_target_add(operators._MeshOperator, Operator):
@@ -427,11 +494,20 @@ class VIEW3D_PT_tetdeform_morph(ui._Sidebar, Panel):
         row.prop(settings, "max_inbetweens")
         layout.prop_search(settings, "anchor_group", obj, "vertex_groups", icon='PINNED')
         layout.prop(settings, "name")
-        layout.operator("object.tetdeform_morph", icon='SHAPEKEY_DATA')
+        row = layout.row(align=True)
+        row.operator("object.tetdeform_morph", icon='SHAPEKEY_DATA')
+        row.operator("object.tetdeform_morph_clear", text="", icon='X')
         name = settings.name.strip()
+        # Counted here, removed by the button or the next Morph: draw() cannot change data.
+        broken = len(animation_io.orphaned_curves(obj, name)) if name else 0
+        if broken:
+            column = layout.column(align=True)
+            column.alert = True
+            column.label(text=f"Broken drivers: {broken} (in-betweens deleted by hand)",
+                         icon='ERROR')
+            column.operator("object.tetdeform_morph_clean", icon='TRASH')
         if name in obj.keys():
-            layout.prop(obj, f'["{bpy.utils.escape_identifier(name)}"]', text="Morph",
-                        slider=True)
+            layout.prop(obj, animation_io.property_path(name), text="Morph", slider=True)
         if settings.has_stats:
             rows = [("Samples", str(settings.stat_samples)),
                     ("Time", f"{settings.stat_seconds:.2f} s"),
@@ -450,6 +526,7 @@ class VIEW3D_PT_tetdeform_morph(ui._Sidebar, Panel):
 
 
 _classes = (TetDeformMorphTarget, TetDeformMorphSettings, OBJECT_OT_tetdeform_morph,
+            OBJECT_OT_tetdeform_morph_clear, OBJECT_OT_tetdeform_morph_clean,
             OBJECT_OT_tetdeform_morph_target_add, OBJECT_OT_tetdeform_morph_target_remove,
             OBJECT_UL_tetdeform_morph_targets, VIEW3D_PT_tetdeform_morph)
 

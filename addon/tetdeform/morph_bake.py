@@ -127,12 +127,17 @@ class OBJECT_OT_tetdeform_morph_bake_clear(operators._MeshOperator, Operator):
 
     def execute(self, context):
         obj = context.active_object
-        name = obj.tetdeform_morph.name.strip()
-        bake.remove_bake(obj, bake_prefix(name))
-        _set_inbetweens_muted(obj, name, False)
-        obj.data.update()
-        obj.tetdeform_morph_bake.has_stats = False
+        clear_bake(obj, obj.tetdeform_morph.name.strip())
         return {'FINISHED'}
+
+
+def clear_bake(obj, name):
+    """Removes the bake of the morph `name` (Clear Morph Bake; Clear Morph too) and turns its
+    in-betweens on again."""
+    bake.remove_bake(obj, bake_prefix(name))
+    _set_inbetweens_muted(obj, name, False)
+    obj.data.update()
+    obj.tetdeform_morph_bake.has_stats = False
 
 
 def is_baked(obj, name):

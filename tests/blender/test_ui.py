@@ -10,6 +10,12 @@ from support import addon, check, scene  # noqa: E402
 
 
 def _has_property(data, name):
+    if name.startswith('["'):  # a custom property, shown by its data path
+        try:
+            data.path_resolve(name)
+        except ValueError:
+            return False
+        return True
     return name in data.bl_rna.properties
 
 
@@ -99,4 +105,19 @@ bpy.ops.object.tetdeform_example_toggle(key="Twist")
 scene.solve(bar)
 labels = [text for kind, text in draw_all(bpy.context) if kind == "label"]
 check("Rest" in labels and "Twist" in labels, "Last Solve lists the learned weights")
+scene.clear_scene()
+bar, _ = scene.bar_scene(degrees=0)
+scene.activate(bar)
+bar.tetdeform_morph.targets.add().shape_key = scene.simple_deform_key(bar, 'TWIST', 45.0)
+bar.tetdeform_morph.inbetweens, bar.tetdeform_morph.crossfade_tolerance = 1, 0.0
+bpy.ops.object.tetdeform_morph()
+shown = draw_all(bpy.context)
+check(("operator", "object.tetdeform_morph_clear") in shown
+      and ("operator", "object.tetdeform_morph_clean") not in shown,
+      "the Morph panel shows Clear Morph, and no broken drivers")
+bar.shape_key_remove(bar.data.shape_keys.key_blocks[f"{addon.morph.DEFAULT_NAME} 001"])
+shown = draw_all(bpy.context)
+check(("label", "Broken drivers: 1 (in-betweens deleted by hand)") in shown
+      and ("operator", "object.tetdeform_morph_clean") in shown,
+      "an in-between deleted by hand: the panel counts its broken driver and offers the button")
 print("test_ui: all passed")
