@@ -69,9 +69,9 @@ def remove_keys(obj, names):
 
 
 def orphaned_curves(obj, prefix):
-    """The F-curves and drivers left of keys '<prefix> <number>' that are gone: Blender's
+    """The F-curves and drivers left of keys '<prefix> <number>' that are gone: Blender 3.4's
     shape_key_remove (the UI's too) keeps a removed key's animation, and its driver is then
-    invalid, reported on every evaluation."""
+    invalid, reported whenever the dependency graph is rebuilt."""
     keys = obj.data.shape_keys
     if keys is None or keys.animation_data is None:
         return []

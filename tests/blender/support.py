@@ -53,6 +53,23 @@ def expected_handle_positions(obj, handle_index, rest):
     return members, rest[members] @ m[:3, :3].T + m[:3, 3]
 
 
+def delete_key_by_hand(obj, name):
+    """Removes the shape key `name` as the minus button does. Blender 3.4 keeps the key's driver,
+    pointing to nothing; a Blender that removes it along gets it back (a copy made before, moved
+    out of the way meanwhile) pointing to the missing key, as a file saved by 3.4 holds it."""
+    import bpy
+    keys = obj.data.shape_keys
+    drivers = keys.animation_data.drivers
+    path = f'key_blocks["{bpy.utils.escape_identifier(name)}"].value'
+    copy = drivers.from_existing(src_driver=drivers.find(path))
+    copy.data_path = f'key_blocks["{bpy.utils.escape_identifier(keys.reference_key.name)}"].value'
+    obj.shape_key_remove(keys.key_blocks[name])
+    if drivers.find(path) is None:
+        copy.data_path = path
+    else:
+        drivers.remove(copy)
+
+
 def check(condition, message):
     if not condition:
         raise AssertionError(message)

@@ -1,9 +1,9 @@
-"""Clear Morph and the drivers of in-betweens deleted by hand (issue 19, item 8). Blender's
-shape_key_remove keeps a removed key's driver, which is then invalid and reported on every
-evaluation. Clear Morph removes the in-betweens, their drivers and the bake (the slider with its
-keyframes only when asked); Remove Broken Drivers and Morph itself remove the drivers left of
-in-betweens deleted by hand. Each time, no driver points to a missing key, nothing prints
-"invalid driver", and the object's own keys and animation are as they were."""
+"""Clear Morph and the drivers of in-betweens deleted by hand (issue 19, item 8). Blender 3.4's
+shape_key_remove keeps a removed key's driver, which is then invalid and reported whenever the
+dependency graph is rebuilt. Clear Morph removes the in-betweens, their drivers and the bake
+(the slider with its keyframes only when asked); Remove Broken Drivers and Morph itself remove
+the drivers left of in-betweens deleted by hand. Each time, no driver points to a missing key,
+nothing prints "invalid driver", and the object's own keys and animation are as they were."""
 import ctypes
 import os
 import sys
@@ -13,7 +13,7 @@ import bpy
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from support import addon, check, expect_error, positions, scene  # noqa: E402
+from support import addon, check, delete_key_by_hand, expect_error, positions, scene  # noqa: E402
 
 animation_io, morph, morph_bake = addon.animation_io, addon.morph, addon.morph_bake
 NAME = morph.DEFAULT_NAME
@@ -112,7 +112,9 @@ def check_drivers_sound(obj, what):
             broken.append(curve.data_path)
     check(not broken, f"{what}: every driver's key exists")
     output = evaluation_output(obj)
-    check("invalid driver" not in output, f"{what}: no 'invalid driver' over frames 1..20")
+    check("invalid driver" not in output
+          and all(curve.driver.is_valid for curve in keys.animation_data.drivers),
+          f"{what}: no 'invalid driver' over frames 1..20, every driver valid")
 
 
 def without_morph(state):
@@ -162,10 +164,11 @@ def deleted_by_hand(bar, own):
     print("clear morph: an in-between deleted by hand leaves a broken driver; the button and "
           "Morph remove it")
     morph_and_key(bar)
-    bar.shape_key_remove(bar.data.shape_keys.key_blocks[f"{NAME} 002"])
-    check(len(animation_io.orphaned_curves(bar, NAME)) == 1,
-          "one driver is left of the deleted key (what the panel counts)")
-    check("invalid driver" in evaluation_output(bar), "Blender reports it as invalid")
+    delete_key_by_hand(bar, f"{NAME} 002")
+    orphans = animation_io.orphaned_curves(bar, NAME)
+    check(len(orphans) == 1, "one driver is left of the deleted key (what the panel counts)")
+    evaluation_output(bar)
+    check(not orphans[0].driver.is_valid, "Blender finds it invalid")
     bpy.ops.object.tetdeform_morph_clean()
     check(not animation_io.orphaned_curves(bar, NAME), "Remove Broken Drivers removed it")
     check_drivers_sound(bar, "after Remove Broken Drivers")
@@ -174,7 +177,7 @@ def deleted_by_hand(bar, own):
         "the other in-betweens keep their drivers, the user's driver stays")
     # Morphing again with fewer in-betweens: no new key takes the deleted one's name (and so
     # its driver) over.
-    bar.shape_key_remove(bar.data.shape_keys.key_blocks[f"{NAME} 004"])
+    delete_key_by_hand(bar, f"{NAME} 004")
     bar.tetdeform_morph.inbetweens = 2
     bpy.ops.object.tetdeform_morph()
     check_drivers_sound(bar, "after Morph again")

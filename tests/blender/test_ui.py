@@ -6,6 +6,7 @@ import sys
 import bpy
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import support  # noqa: E402
 from support import addon, check, scene  # noqa: E402
 
 
@@ -115,7 +116,7 @@ shown = draw_all(bpy.context)
 check(("operator", "object.tetdeform_morph_clear") in shown
       and ("operator", "object.tetdeform_morph_clean") not in shown,
       "the Morph panel shows Clear Morph, and no broken drivers")
-bar.shape_key_remove(bar.data.shape_keys.key_blocks[f"{addon.morph.DEFAULT_NAME} 001"])
+support.delete_key_by_hand(bar, f"{addon.morph.DEFAULT_NAME} 001")
 shown = draw_all(bpy.context)
 check(("label", "Broken drivers: 1 (in-betweens deleted by hand)") in shown
       and ("operator", "object.tetdeform_morph_clean") in shown,
