@@ -375,9 +375,8 @@ def gather(obj, start=None, reads=None):
     if not groups and tet_scale is None:
         raise UserError("No handles: add a handle (a vertex group and a control Empty), choose "
                         "a shape key for Shape Key Handles, or a Scale Region")
-    if settings.volume_stiffness > 0 and settings.metric not in ('LSD', 'IMR'):
-        raise UserError(f"Volume Stiffness works with LSD and IMR: set it to 0 for "
-                        f"{settings.metric}")
+    # The volume term needs a barrier metric; the panel greys it out for ARAP.
+    volume_stiffness = settings.volume_stiffness if settings.metric in ('LSD', 'IMR') else 0.0
     positions, from_transforms = (None, None) if start is None else \
         _warm_start(mesh, names, start)
     from . import learning  # it builds on this module
@@ -387,7 +386,7 @@ def gather(obj, start=None, reads=None):
         problem = api.Deformation(mesh, anchors, groups or None, targets or None,
                                   settings.metric.lower(), embedding=embedding, start=positions,
                                   handle_names=names, from_transforms=from_transforms,
-                                  volume_stiffness=settings.volume_stiffness,
+                                  volume_stiffness=volume_stiffness,
                                   tet_scale=tet_scale, examples=examples,
                                   example_rest=example_rest,
                                   include_rest=obj.tetdeform_learning.include_rest,

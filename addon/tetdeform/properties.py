@@ -6,6 +6,8 @@ from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProp
                        FloatVectorProperty, IntProperty, PointerProperty, StringProperty)
 from bpy.types import PropertyGroup
 
+from . import api
+
 _IDENTITY = tuple(tuple(float(row == column) for column in range(4)) for row in range(4))
 
 
@@ -82,12 +84,16 @@ class TetDeformSettings(PropertyGroup):
                 "Least scaling distortion (Song & Liu): resists stretch, keeps volume"),
                ('IMR', "IMR", "Inverse mean ratio (Mesquite): the paper's comparison"),
                ('ARAP', "ARAP", "As-rigid-as-possible: ||J - R||^2")))
+    # Animators expect a pulled limb to thin, not to swell: the paper's pure LSD (0) lets a bar
+    # pulled 25% grow to 1.55 times its volume, 10 keeps it within 1% (README: the add-on's).
     volume_stiffness: FloatProperty(
-        name="Volume Stiffness", default=0.0, min=0.0, soft_max=32.0, step=100,
+        name="Volume Stiffness", default=api.DEFAULT_VOLUME_STIFFNESS, min=0.0, soft_max=32.0,
+        step=100,
         description="Adds stiffness * (log det J)^2 per tet so that volume is kept under "
-                    "stretching and squashing too (0: the paper's LSD, which lets a stretched "
-                    "part widen; 10 keeps a bar's volume within 2% at 37.5% stretch). LSD and "
-                    "IMR only")
+                    "stretching and squashing too (10, the default: a bar pulled 25% keeps its "
+                    "volume within 1%; 0, the Pure LSD button: the paper's LSD alone, which lets a "
+                    "stretched part widen, to 1.55 times its volume there). LSD and IMR; ARAP "
+                    "ignores it")
     result_shape_key: StringProperty(
         name="Result Key", default="TetDeform",
         description="Shape key (relative to Basis) the result is written to; solving replaces it")

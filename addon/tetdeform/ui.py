@@ -6,7 +6,7 @@ import textwrap
 import bpy
 from bpy.types import Panel, UIList
 
-from . import helpers, operators
+from . import api, helpers, operators
 
 _KIND_LABELS = {'TETRAHEDRALIZE': "mesh", 'VOXEL_CAGE': "voxel cage", 'CAGE_OBJECT': "cage object"}
 # Characters per line of a wrapped message at the sidebar's default width.
@@ -146,7 +146,15 @@ class VIEW3D_PT_tetdeform_solve(_Sidebar, Panel):
         layout = self.layout
         settings = context.active_object.tetdeform
         layout.row().prop(settings, "metric", expand=True)
-        layout.prop(settings, "volume_stiffness")
+        row = layout.row(align=True)
+        row.active = settings.metric in ('LSD', 'IMR')
+        row.prop(settings, "volume_stiffness")
+        # One click to the paper's metric alone and back to the default (an undoable built-in).
+        pure = settings.volume_stiffness == 0.0
+        toggle = row.operator("wm.context_set_float", text=f"Pure {settings.metric}",
+                              depress=pure)
+        toggle.data_path = "active_object.tetdeform.volume_stiffness"
+        toggle.value = api.DEFAULT_VOLUME_STIFFNESS if pure else 0.0
         _labelled(layout, "Result", settings, "result_shape_key")
         layout.prop(settings, "use_heat_map")
         layout.operator("object.tetdeform_solve", icon='PLAY')

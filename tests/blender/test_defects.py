@@ -76,7 +76,10 @@ def object_scale():
                 empty.matrix_world = (Matrix.Translation(top) @ Matrix.Rotation(
                     math.radians(degrees), 4, 'Z') @ Matrix.Translation(-top)
                     @ empty.matrix_world)
-            scene.solve(bar)
+            # The paper's LSD: the tolerance below is the mirrored and rotated bars' other
+            # TetGen tets under it (0.015). The volume term stiffens linear tets, which makes
+            # the result depend more on the tets: 0.07 at the default 10 (README, the volume term).
+            scene.solve(bar, volume_stiffness=0.0)
             support.check_solved(bar, rest)
             results[name] = (world_result(bar), world_result(bar, "TetDeform"),
                              bar.tetdeform.stat_volume_ratio)

@@ -271,7 +271,8 @@ def scrub_360():
         crossfade = (1 - w) * outcome.sequence.positions[j] + w * outcome.sequence.positions[j + 1]
         shown = max(shown, np.abs(frame.object_points(crossfade[:count]) - seen).max())
         nearer = outcome.sequence.positions[j if w < 0.5 else j + 1]
-        solved = addon.interpolate(mesh, states, [1 - v, v], start=nearer).positions
+        solved = addon.interpolate(mesh, states, [1 - v, v], start=nearer,
+                                   volume_stiffness=problem.volume_stiffness).positions
         c, x = volumes(crossfade), volumes(solved)
         inverted += int((c <= 0).sum())
         worst_tet = max(worst_tet, float(np.max(np.abs(c - x) / x)))

@@ -43,6 +43,10 @@ def morphed_bar():
     target.shape_key = twist
     bar.tetdeform_morph.inbetweens = 3
     bar.tetdeform_morph.anchor_group = "Bottom"  # which the twist leaves in place
+    # The paper's LSD, which the tolerances here are of: with the volume term (the default 10)
+    # the samples stop further from the exact minimum (0.6 solved at once and through 0.2 and
+    # 0.4 differ by 1.6e-5 instead of 7e-9); test_morph.py plays the default's morph.
+    bar.tetdeform.volume_stiffness = 0.0
     scene.activate(bar)
     bpy.context.scene.frame_start, bpy.context.scene.frame_end = FRAMES[0], FRAMES[-1]
     return bar, twist
@@ -84,13 +88,15 @@ class Reference:
         self.states = [self.mesh.vertices.copy(), twisted]
         self.volumes = [tet_volume(self.mesh, s) for s in self.states]
         self.anchors = support.helpers.vertex_group_members(bar, "Bottom")
+        self.volume_stiffness = bar.tetdeform.volume_stiffness  # the Solve panel's, as Morph's
 
     def solve(self, values, before=(), anchored=True):
         """Per value, the solved tet positions (solve frame), the sequence going through the
         samples `before` too; every sample flip-free."""
         distinct = np.unique(np.concatenate([values, before]))
         sequence = addon.morph_sequence(self.mesh, self.states, distinct,
-                                        anchors=self.anchors if anchored else None)
+                                        anchors=self.anchors if anchored else None,
+                                        volume_stiffness=self.volume_stiffness)
         check(len(sequence.positions) == len(distinct)
               and all(s["inverted"] == 0 for s in sequence.stats),
               f"td.morph_sequence solved {len(distinct)} slider values, 0 inverted tets")

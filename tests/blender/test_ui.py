@@ -82,6 +82,8 @@ check(any(text.startswith("Bound:") for text in labels), "a bound mesh shows its
 check("Inverted tets" in labels and "Volume ratio" in labels, "the last solve's figures are shown")
 check(("list", "handles") in shown and ("prop_search", "anchor_group") in shown,
       "anchors and the handle list are shown")
+check(("prop", "volume_stiffness") in shown and ("operator", "wm.context_set_float") in shown,
+      "Volume Stiffness is shown with its Pure LSD button")
 bar.data.vertices.add(1)
 check(any(text.startswith("Stale bind") for kind, text in draw_all(bpy.context) if kind == "label"),
       "a stale bind is flagged in the panel")

@@ -1,7 +1,8 @@
 """Volume Stiffness and Scale Region in the Solve and Anchors & Handles panels (issue 8): a bar
-stretched 37.5% keeps its volume with the volume term where plain LSD widens it; a region
-painted with a vertex group grows by its Scale (Fig. 5) while the rest keeps its volume; both
-flip-free, both written as the result key."""
+stretched 37.5% keeps its volume with the volume term where plain LSD widens it, and so does a
+bar pulled 25% with the panel's default (issue 19); ARAP ignores the term; a region painted
+with a vertex group grows by its Scale (Fig. 5) while the rest keeps its volume; all flip-free,
+written as the result key."""
 import os
 import sys
 
@@ -40,9 +41,37 @@ def volume_stiffness():
     print(f"  volume ratio: LSD {ratios[0.0]:.3f}, with the volume term {ratios[10.0]:.3f}")
     check(ratios[0.0] > 1.5, "plain LSD widens the stretched bar (Poisson ratio -1/2)")
     check(abs(ratios[10.0] - 1.0) < 0.03, "Volume Stiffness 10 keeps it within 3%")
-    obj.tetdeform.metric = 'ARAP'
-    expect_error(bpy.ops.object.tetdeform_solve, "Volume Stiffness works with LSD and IMR")
+    results = []
+    for stiffness in (10.0, 0.0):
+        scene.solve(obj, metric='ARAP', volume_stiffness=stiffness)
+        support.check_solved(obj, rest)
+        results.append(positions(obj, "TetDeform"))
+    check(np.abs(results[0] - results[1]).max() < 1e-9,
+          "ARAP ignores Volume Stiffness (the panel greys it out) instead of refusing to solve")
     obj.tetdeform.metric = 'LSD'
+
+
+def default_keeps_volume():
+    print("volume: with the panel's default a bar pulled 25% keeps its volume (issue 19); the "
+          "Pure LSD button gives the paper's LSD")
+    scene.clear_scene()
+    obj = bar("Pull")
+    rest = positions(obj)
+    empty = scene.add_handle(obj, "Top")
+    empty.matrix_world = Matrix.Translation((0.0, 0.0, 1.0)) @ empty.matrix_world
+    settings = obj.tetdeform
+    settings.property_unset("volume_stiffness")
+    check(settings.volume_stiffness == addon.DEFAULT_VOLUME_STIFFNESS,
+          f"the default is td.DEFAULT_VOLUME_STIFFNESS ({settings.volume_stiffness:g})")
+    scene.solve(obj)
+    support.check_solved(obj, rest, volume_tolerance=0.02)
+    kept = settings.stat_volume_ratio
+    bpy.ops.wm.context_set_float(data_path="active_object.tetdeform.volume_stiffness", value=0.0)
+    scene.solve(obj)
+    support.check_solved(obj, rest)
+    print(f"  volume ratio: default {kept:.3f}, paper's LSD {settings.stat_volume_ratio:.3f}")
+    check(settings.volume_stiffness == 0.0 and settings.stat_volume_ratio > 1.3,
+          "the Pure LSD button's 0 is the paper's LSD, which widens the pulled bar")
 
 
 def region_volumes(obj, weights):
@@ -96,5 +125,6 @@ def scale_region():
 
 
 volume_stiffness()
+default_keeps_volume()
 scale_region()
 print("test_volume: all passed")
