@@ -7,6 +7,7 @@
 #   scripts/bench.sh sphere     only the dense UV sphere edits (issue 11, item 15)
 #   scripts/bench.sh cage       only the voxel-cage edits with many handle points (item 16)
 #   scripts/bench.sh live       only the live-editing sweeps in Blender (issue 10)
+#   scripts/bench.sh volume     only the volume-stiffness pulls and bends in Blender (issue 19)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -39,9 +40,14 @@ blender_bench() {
 live_cases() {
   blender_bench scripts/bench_live.py --out bench/results/live.jsonl --repeats 3
 }
+# Volume Stiffness 0, 4, 10 on the demo bar pulled 25% and bent 90 degrees (issue 19).
+volume_cases() {
+  blender_bench scripts/bench_volume.py --out bench/results/volume.jsonl --repeats 5
+}
 case "${1:-}" in
   sphere) sphere_cases; exit 0 ;;
   live) live_cases; exit 0 ;;
+  volume) volume_cases; exit 0 ;;
   cage) cage_cases; exit 0 ;;
 esac
 
@@ -87,4 +93,5 @@ fi
 if command -v blender >/dev/null; then
   blender_bench scripts/bench_blender.py --out bench/results/apps.jsonl --repeats 3
   live_cases
+  volume_cases
 fi
