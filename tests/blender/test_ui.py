@@ -6,10 +6,17 @@ import sys
 import bpy
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import support  # noqa: E402
 from support import addon, check, scene  # noqa: E402
 
 
 def _has_property(data, name):
+    if name.startswith('["'):  # a custom property, shown by its data path
+        try:
+            data.path_resolve(name)
+        except ValueError:
+            return False
+        return True
     return name in data.bl_rna.properties
 
 
@@ -75,6 +82,8 @@ check(any(text.startswith("Bound:") for text in labels), "a bound mesh shows its
 check("Inverted tets" in labels and "Volume ratio" in labels, "the last solve's figures are shown")
 check(("list", "handles") in shown and ("prop_search", "anchor_group") in shown,
       "anchors and the handle list are shown")
+check(("prop", "volume_stiffness") in shown and ("operator", "wm.context_set_float") in shown,
+      "Volume Stiffness is shown with its Pure LSD button")
 bar.data.vertices.add(1)
 check(any(text.startswith("Stale bind") for kind, text in draw_all(bpy.context) if kind == "label"),
       "a stale bind is flagged in the panel")
@@ -105,4 +114,19 @@ bpy.context.collection.objects.link(rig)
 bar.tetdeform.handles[0].control = rig
 check(("prop_search", "bone") in draw_all(bpy.context),
       "an armature control shows the Bone field, searched among its bones")
+scene.clear_scene()
+bar, _ = scene.bar_scene(degrees=0)
+scene.activate(bar)
+bar.tetdeform_morph.targets.add().shape_key = scene.simple_deform_key(bar, 'TWIST', 45.0)
+bar.tetdeform_morph.inbetweens, bar.tetdeform_morph.crossfade_tolerance = 1, 0.0
+bpy.ops.object.tetdeform_morph()
+shown = draw_all(bpy.context)
+check(("operator", "object.tetdeform_morph_clear") in shown
+      and ("operator", "object.tetdeform_morph_clean") not in shown,
+      "the Morph panel shows Clear Morph, and no broken drivers")
+support.delete_key_by_hand(bar, f"{addon.morph.DEFAULT_NAME} 001")
+shown = draw_all(bpy.context)
+check(("label", "Broken drivers: 1 (in-betweens deleted by hand)") in shown
+      and ("operator", "object.tetdeform_morph_clean") in shown,
+      "an in-between deleted by hand: the panel counts its broken driver and offers the button")
 print("test_ui: all passed")
