@@ -114,6 +114,83 @@ inline Surface torus(double R, double r, int nu, int nv) {
   return s;
 }
 
+// Box [lo, hi] whose sides are grids of n(x, y, z) quads, each split into two triangles,
+// outward-facing: a subdivided bar as Blender models one.
+inline Surface gridBox(const Vec3& lo, const Vec3& hi, const std::array<int, 3>& n) {
+  Surface s;
+  std::map<std::array<int, 3>, int> index;  // lattice point -> vertex
+  std::vector<Vec3> v;
+  auto vertex = [&](const std::array<int, 3>& p) {
+    auto it = index.find(p);
+    if (it != index.end()) return it->second;
+    v.push_back(lo + (hi - lo).cwiseProduct(Vec3(p[0], p[1], p[2]).cwiseQuotient(
+                                                Vec3(n[0], n[1], n[2]))));
+    return index[p] = static_cast<int>(v.size()) - 1;
+  };
+  std::vector<std::array<int, 3>> f;
+  for (int axis = 0; axis < 3; ++axis)
+    for (int side = 0; side < 2; ++side) {
+      const int u = (axis + 1) % 3, w = (axis + 2) % 3;
+      for (int i = 0; i < n[u]; ++i)
+        for (int j = 0; j < n[w]; ++j) {
+          std::array<int, 4> q;
+          const int corner[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+          for (int k = 0; k < 4; ++k) {
+            std::array<int, 3> p{};
+            p[axis] = side * n[axis];
+            p[u] = i + corner[k][0];
+            p[w] = j + corner[k][1];
+            q[k] = vertex(p);
+          }
+          // (u, w, axis) is right-handed: counterclockwise in (u, w) faces +axis.
+          if (side == 0) std::swap(q[1], q[3]);
+          f.push_back({q[0], q[1], q[2]});
+          f.push_back({q[0], q[2], q[3]});
+        }
+    }
+  s.V.resize(v.size(), 3);
+  for (size_t i = 0; i < v.size(); ++i) s.V.row(i) = v[i];
+  s.F.resize(f.size(), 3);
+  for (size_t i = 0; i < f.size(); ++i) s.F.row(i) << f[i][0], f[i][1], f[i][2];
+  return s;
+}
+
+// Prism around the z axis between z = 0 and z = height: regular n-gons of the given radius
+// joined by n quads split in two, each n-gon end fan-triangulated from its first vertex (Blender's
+// cylinder with n-gon ends, triangulated), outward-facing. Vertices 0..n-1 bottom, n..2n-1 top.
+inline Surface prism(int n, double radius, double height) {
+  Surface s;
+  s.V.resize(2 * n, 3);
+  for (int i = 0; i < n; ++i) {
+    const double phi = 2 * M_PI * i / n;
+    s.V.row(i) << radius * std::cos(phi), radius * std::sin(phi), 0;
+    s.V.row(n + i) << radius * std::cos(phi), radius * std::sin(phi), height;
+  }
+  s.F.resize(2 * n + 2 * (n - 2), 3);
+  int f = 0;
+  for (int i = 0; i < n; ++i) {
+    const int j = (i + 1) % n;
+    s.F.row(f++) << i, j, n + j;
+    s.F.row(f++) << i, n + j, n + i;
+  }
+  for (int i = 1; i + 1 < n; ++i) {
+    s.F.row(f++) << 0, i + 1, i;          // bottom, facing -z
+    s.F.row(f++) << n, n + i, n + i + 1;  // top, facing +z
+  }
+  return s;
+}
+
+// The surface as Blender hands it over: turned by R with the result stored in float32 (as a mesh
+// keeps coordinates once a rotation is applied), then multiplied by scale in double (an unapplied
+// object scale taken into world lengths).
+inline Surface placed(Surface s, const Mat3& R, double scale) {
+  for (Eigen::Index i = 0; i < s.V.rows(); ++i) {
+    const Vec3 p = R * Vec3(s.V.row(i));
+    for (int k = 0; k < 3; ++k) s.V(i, k) = static_cast<double>(static_cast<float>(p(k))) * scale;
+  }
+  return s;
+}
+
 // Both surfaces in one mesh (indices of b shifted past a's vertices).
 inline Surface merge(const Surface& a, const Surface& b) {
   Surface s;

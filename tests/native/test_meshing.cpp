@@ -2,8 +2,12 @@
 // refusal for each kind of bad surface.
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cmath>
 #include <stdexcept>
 #include <string>
+#include <tuple>
+#include <vector>
 
 #include "meshing_shapes.h"
 #include "tetdeform/surface_check.h"
@@ -234,9 +238,12 @@ TEST(SurfaceCheck, InterpenetratingCubesSelfIntersect) {
       shapes::merge(shapes::cube(), shapes::cube(Vec3::Constant(0.5), Vec3::Constant(1.5)));
   const SurfaceReport r = checkSurface(s.V, s.F);
   EXPECT_TRUE(r.closedManifold());
-  EXPECT_GT(r.self_intersections, 0);
+  // The first pair: the first cube's top (face 2, z = 1) and the second cube's y = 0.5 side.
+  ASSERT_EQ(r.self_intersections, 18);
   EXPECT_EQ(r.message(),
-            std::to_string(r.self_intersections) + " pairs of self-intersecting faces");
+            "18 pairs of self-intersecting faces (first: the triangles through vertices 4 5 7 "
+            "and 8 9 13)");
+  EXPECT_EQ(r.intersecting_faces.front(), (std::array<int, 2>{2, 16}));
   EXPECT_EQ(refusal(s), r.message());
   EXPECT_EQ(checkSurface(s.V, s.F, 0, false).self_intersections, 0);
 }
@@ -249,6 +256,89 @@ TEST(SurfaceCheck, CoplanarOverlapAndTouchingCount) {
   const Surface apart =
       shapes::merge(shapes::cube(), shapes::cube(Vec3(0.2, 0.2, 1.1), Vec3(0.8, 0.8, 2)));
   EXPECT_EQ(checkSurface(apart.V, apart.F).self_intersections, 0);
+}
+
+// Two triangles (faces 0 1 2 and 3 4 5 of the points), an open surface; its pair count.
+int pairCount(const std::vector<Vec3>& points, const Triangles& F) {
+  Points V(points.size(), 3);
+  for (size_t i = 0; i < points.size(); ++i) V.row(i) = points[i];
+  return checkSurface(V, F).self_intersections;
+}
+
+// Faces that share a vertex or an edge were not tested at all; they are tested for what they can
+// do wrongly: cross away from the shared vertex, fold onto each other over the shared edge.
+TEST(SurfaceCheck, NeighboursAreTestedAwayFromWhatTheyShare) {
+  const Vec3 a(0, 0, 0), b(1, 0, 0), c(0.5, 1, 0);
+  const Triangles edge_pair = (Triangles(2, 3) << 0, 1, 2, 0, 1, 3).finished();
+  EXPECT_EQ(pairCount({a, b, c, Vec3(0.3, 0.5, 0)}, edge_pair), 1);   // folded onto the first
+  EXPECT_EQ(pairCount({a, b, c, Vec3(0.3, -0.5, 0)}, edge_pair), 0);  // flat, other side
+  EXPECT_EQ(pairCount({a, b, c, Vec3(0.3, 0.5, 1e-9)}, edge_pair), 0);  // a sliver of an angle
+  EXPECT_EQ(pairCount({a, b, c}, (Triangles(2, 3) << 0, 1, 2, 0, 2, 1).finished()), 1);
+
+  const Triangles vertex_pair = (Triangles(2, 3) << 0, 1, 2, 0, 3, 4).finished();
+  // The second triangle's far edge pierces the first at (0.35, 0.35, 0).
+  EXPECT_EQ(pairCount({a, b, c, Vec3(0.5, 0.2, -1), Vec3(0.2, 0.5, 1)}, vertex_pair), 1);
+  // Flat, the second lying across the first; flat, beside it; and above it.
+  EXPECT_EQ(pairCount({a, b, c, Vec3(1, 0.5, 0), Vec3(0.2, 1, 0)}, vertex_pair), 1);
+  EXPECT_EQ(pairCount({a, b, c, Vec3(-1, 0.5, 0), Vec3(-0.2, 1, 0)}, vertex_pair), 0);
+  EXPECT_EQ(pairCount({a, b, c, Vec3(0.5, 0.2, 1), Vec3(0.2, 0.5, 1)}, vertex_pair), 0);
+  // Along the first's edge a-b: they meet on more than a point.
+  EXPECT_EQ(pairCount({a, b, c, Vec3(0.5, 0, 0), Vec3(0.5, 0, 1)}, vertex_pair), 1);
+}
+
+// Blender hands over float32 coordinates, turned when a rotation was applied, times an unapplied
+// scale in double. A subdivided bar turned so came out with 1 to 27 "self-intersecting" pairs at
+// some scale between 1e-4 and 1e4; its near-coplanar neighbours (and the long thin triangles of
+// fan-triangulated n-gon ends, now tested too) must pass at every scale, exactly.
+TEST(SurfaceCheck, CleanSurfacesPassAtEveryScale) {
+  const Mat3 generic = (Eigen::AngleAxisd(0.1, Vec3::UnitZ()) *
+                        Eigen::AngleAxisd(0.7, Vec3::UnitY()) * Eigen::AngleAxisd(0.3, Vec3::UnitX()))
+                           .toRotationMatrix();
+  // 90 degrees about y as Blender's float32 sine and cosine make it.
+  const Mat3 quarter = (Mat3() << -4.371139e-8, 0, 1, 0, 1, 0, -1, 0, -4.371139e-8).finished();
+  const Surface bar = shapes::gridBox(Vec3(-0.5, -0.5, 0), Vec3(0.5, 0.5, 4), {4, 4, 16});
+  const Surface fine_bar = shapes::gridBox(Vec3(-0.5, -0.5, 0), Vec3(0.5, 0.5, 4), {8, 8, 32});
+  const Surface cylinder = shapes::prism(32, 1, 2), fine_cylinder = shapes::prism(64, 1, 2);
+  EXPECT_NEAR(shapes::enclosedVolume(bar), 4, 1e-12);  // closed and facing out
+  EXPECT_NEAR(shapes::enclosedVolume(cylinder), 16 * std::sin(2 * M_PI / 32) * 2, 1e-12);
+  for (const auto& [name, surface, turn] :
+       {std::make_tuple("bar", &bar, generic), std::make_tuple("bar", &bar, quarter),
+        std::make_tuple("fine bar", &fine_bar, generic),
+        std::make_tuple("cylinder", &cylinder, generic),
+        std::make_tuple("cylinder", &cylinder, quarter),
+        std::make_tuple("fine cylinder", &fine_cylinder, generic)})
+    for (int power = -4; power <= 4; ++power)
+      for (const double scale : {std::pow(10.0, power), double(float(std::pow(10.0, power)))}) {
+        const Surface s = shapes::placed(*surface, turn, scale);
+        const SurfaceReport r = checkSurface(s.V, s.F);
+        EXPECT_TRUE(r.ok()) << name << " at scale " << scale << ": " << r.message();
+      }
+}
+
+// The same shapes crossing each other are refused at every scale, with the same pairs.
+TEST(SurfaceCheck, IntersectingSurfacesAreRefusedAtEveryScale) {
+  const Mat3 turn = Eigen::AngleAxisd(0.4, Vec3(1, 2, 3).normalized()).toRotationMatrix();
+  Surface shifted = shapes::prism(32, 1, 2);
+  shifted.V.rowwise() += Eigen::RowVector3d(0.7, 0.3, 0.5);
+  const Surface cylinders = shapes::merge(shapes::prism(32, 1, 2), shifted);
+  // A bar whose top corner is pulled down through its bottom: its own faces cross, some of
+  // them neighbours of the faces they cross.
+  Surface dented = shapes::gridBox(Vec3(-0.5, -0.5, 0), Vec3(0.5, 0.5, 4), {4, 4, 16});
+  int top_corner = 0;
+  for (int i = 0; i < dented.V.rows(); ++i)
+    if (dented.V.row(i) == Eigen::RowVector3d(0.5, 0.5, 4)) top_corner = i;
+  dented.V.row(top_corner) << 0.3, 0.3, -0.5;
+  for (const Surface* surface : {&cylinders, static_cast<const Surface*>(&dented)}) {
+    const std::vector<std::array<int, 2>> at_one =
+        checkSurface(shapes::placed(*surface, turn, 1).V, surface->F).intersecting_faces;
+    ASSERT_FALSE(at_one.empty());
+    for (int power = -4; power <= 4; ++power) {
+      const Surface s = shapes::placed(*surface, turn, std::pow(10.0, power));
+      const SurfaceReport r = checkSurface(s.V, s.F);
+      EXPECT_EQ(r.intersecting_faces, at_one) << "scale 1e" << power << ": " << r.message();
+      EXPECT_EQ(refusal(s), r.message());
+    }
+  }
 }
 
 TEST(SurfaceCheck, CleanShapesHaveNoProblems) {

@@ -121,3 +121,48 @@ def test_contradicting_points_in_a_coarse_cage_are_unreachable():
     result = td.deform(cage, anchors, handle, P[handle] + (0, 0, 0.2), embedding=td.embed(cage, P))
     assert result.stats["status"] == "unreachable" and not result.ok
     assert np.array_equal(result.positions, cage.vertices)
+
+
+def _cylinder(n=32, radius=1.0, height=2.0):
+    """A prism of n sides with fan-triangulated n-gon ends (Blender's cylinder, triangulated)."""
+    phi = 2 * np.pi * np.arange(n) / n
+    ring = np.stack([radius * np.cos(phi), radius * np.sin(phi), np.zeros(n)], axis=1)
+    V = np.concatenate([ring, ring + [0.0, 0.0, height]])
+    i = np.arange(n)
+    j = (i + 1) % n
+    k = np.arange(1, n - 1)
+    F = np.concatenate([np.stack([i, j, n + j], 1), np.stack([i, n + j, n + i], 1),
+                        np.stack([np.zeros_like(k), k + 1, k], 1),
+                        np.stack([np.full_like(k, n), n + k, n + k + 1], 1)])
+    return V, F.astype(np.int32)
+
+
+def _as_blender_hands_it_over(V, scale):
+    """V turned 90 degrees about y as Blender's float32 sine and cosine make it, kept as float32
+    (a rotation applied to the mesh), times an unapplied scale in double."""
+    c, s = np.float32(np.cos(np.float32(np.pi / 2))), np.float32(np.sin(np.float32(np.pi / 2)))
+    R = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]], dtype=np.float32)
+    return (V.astype(np.float32) @ R.T).astype(np.float64) * scale
+
+
+SCALES = [10.0 ** p for p in range(-4, 5)]
+
+
+@pytest.mark.parametrize("scale", SCALES)
+def test_check_surface_is_exact_at_every_scale(scale):
+    # Before: the turned 4 x 4 x 16 bar had 15-27 "self-intersecting" pairs at 1e-4 to 0.1.
+    for V, F in (_surface_of(td.bar()), _cylinder()):
+        report = td.check_surface(_as_blender_hands_it_over(V, scale), F)
+        assert report.ok, report.message
+
+
+@pytest.mark.parametrize("scale", SCALES)
+def test_check_surface_refuses_crossing_cylinders_at_every_scale(scale):
+    V, F = _cylinder()
+    both_V = np.concatenate([V, V + [0.7, 0.3, 0.5]])
+    both_F = np.concatenate([F, F + len(V)])
+    report = td.check_surface(_as_blender_hands_it_over(both_V, scale), both_F)
+    reference = td.check_surface(_as_blender_hands_it_over(both_V, 1.0), both_F)
+    assert report.self_intersections == reference.self_intersections > 0
+    assert report.message == reference.message
+    assert "pairs of self-intersecting faces (first: the triangles through vertices" in report.message

@@ -1,6 +1,7 @@
 // Checks that a triangle surface can be tetrahedralized: closed, manifold, free of degenerate
 // faces, duplicate vertices and self-intersections. Also welds near-duplicate vertices.
 #pragma once
+#include <array>
 #include <string>
 #include <vector>
 
@@ -17,10 +18,14 @@ struct SurfaceReport {
   int nonmanifold_vertices = 0;  // vertices whose incident faces form several fans
   int degenerate_faces = 0;      // repeated indices or zero area
   int duplicate_vertices = 0;    // vertices within the weld tolerance of an earlier vertex
-  int self_intersections = 0;    // pairs of faces without a shared vertex that intersect
+  int self_intersections = 0;    // pairs of faces that meet off their shared vertices (below)
   int bad_indices = 0;           // face indices out of range
   int nonfinite_vertices = 0;    // NaN or infinite coordinates
   double weld_tolerance = 0;     // the distance duplicates were counted within
+  // The self-intersecting pairs (face indices, lower first) in order, and the vertices of the
+  // first pair's two faces (when there is one).
+  std::vector<std::array<int, 2>> intersecting_faces;
+  std::array<int, 6> first_intersection{};
 
   // True when every edge has exactly two faces and every vertex a single fan.
   bool closedManifold() const;
@@ -31,7 +36,11 @@ struct SurfaceReport {
 };
 
 // Report on surface V (#V by 3), F (#F by 3). Vertices closer than weld_tolerance count as
-// duplicates (exactly equal ones always do). Self-intersections are tested only when asked.
+// duplicates (exactly equal ones always do). Self-intersections are tested only when asked,
+// exactly (exact orientation signs: the answer does not depend on the surface's scale), after
+// welding: two faces intersect when they meet anywhere while sharing no vertex, off their
+// vertex while sharing one, by folding onto each other (coplanar, on one side) while sharing an
+// edge, and always when they share all three vertices.
 SurfaceReport checkSurface(const Points& V, const Triangles& F, double weld_tolerance = 0,
                            bool check_self_intersections = true);
 

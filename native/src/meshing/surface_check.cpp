@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -110,10 +111,50 @@ int countDegenerateFaces(const Points& V, const Triangles& F) {
   return count;
 }
 
-// Pairs of faces that intersect without sharing a vertex (after welding by `first`, so faces
-// meeting at duplicated vertices are not reported twice). Faces that weld to a repeated index
-// are degenerate, reported as such and skipped here.
-int countSelfIntersections(const Points& V, const Triangles& F, const std::vector<int>& first) {
+// Whether faces f and g of G (welded indices into P) meet where a surface's faces must not: off
+// their shared vertex or edge, anywhere when they share nothing; faces on the same three
+// vertices always overlap.
+bool facesIntersect(const Points& P, const Triangles& G, int f, int g) {
+  auto onOther = [&G](int face, int other, int k) {
+    return G(face, k) == G(other, 0) || G(face, k) == G(other, 1) || G(face, k) == G(other, 2);
+  };
+  // The corners of f and of g, the shared ones first (the same in both), then their own.
+  std::array<int, 3> fc{}, gc{};
+  int shared = 0;
+  for (int k = 0; k < 3; ++k)
+    if (onOther(f, g, k)) {
+      fc[shared] = gc[shared] = G(f, k);
+      ++shared;
+    }
+  for (int k = 0, i = shared, j = shared; k < 3; ++k) {
+    if (!onOther(f, g, k)) fc[i++] = G(f, k);
+    if (!onOther(g, f, k)) gc[j++] = G(g, k);
+  }
+  auto p = [&P](int v) -> Vec3 { return P.row(v); };
+  switch (shared) {
+    case 0:
+      return meshing::trianglesIntersect(p(fc[0]), p(fc[1]), p(fc[2]), p(gc[0]), p(gc[1]),
+                                         p(gc[2]));
+    case 1:
+      return meshing::vertexNeighboursIntersect(p(fc[0]), p(fc[1]), p(fc[2]), p(gc[1]),
+                                                p(gc[2]));
+    case 2:
+      return meshing::edgeNeighboursOverlap(p(fc[0]), p(fc[1]), p(fc[2]), p(gc[2]));
+    default:
+      return true;
+  }
+}
+
+// Pairs of faces that intersect (facesIntersect), as (lower, higher) face indices in order.
+// Vertices are welded by `first` first, so faces meeting at duplicated vertices share them.
+// Faces that weld to a repeated index are degenerate, reported as such and skipped here.
+std::vector<std::array<int, 2>> selfIntersections(const Points& V, const Triangles& F,
+                                                  const std::vector<int>& first) {
+  // A power-of-two scale changes no orientation sign and keeps the exact predicates' products
+  // of coordinates away from overflow and underflow, whatever the surface's size.
+  int exponent;
+  std::frexp(V.cwiseAbs().maxCoeff(), &exponent);
+  const Points P = V.unaryExpr([exponent](double x) { return std::ldexp(x, -exponent); });
   const Eigen::Index nf = F.rows();
   Triangles G(nf, 3);
   Points lo(nf, 3), hi(nf, 3);
@@ -121,49 +162,58 @@ int countSelfIntersections(const Points& V, const Triangles& F, const std::vecto
   for (Eigen::Index f = 0; f < nf; ++f) {
     for (int k = 0; k < 3; ++k) G(f, k) = first[F(f, k)];
     skip[f] = repeatsIndex(G, f);
-    const Vec3 a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+    const Vec3 a = P.row(G(f, 0)), b = P.row(G(f, 1)), c = P.row(G(f, 2));
     lo.row(f) = a.cwiseMin(b).cwiseMin(c);
     hi.row(f) = a.cwiseMax(b).cwiseMax(c);
   }
   const BoxGrid grid(lo, hi, BoxGrid::fitCellSize(lo, hi));
 
-  auto shareVertex = [&G](int f, int g) {
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j)
-        if (G(f, i) == G(g, j)) return true;
-    return false;
-  };
   auto boxesOverlap = [&lo, &hi](int f, int g) {
     return (lo.row(f).array() <= hi.row(g).array()).all() &&
            (lo.row(g).array() <= hi.row(f).array()).all();
   };
   // A pair sharing several cells is tested only in the lowest cell both boxes reach.
-  auto lowestSharedCell = [&](int f, int g) {
-    const BoxGrid::Cell a = grid.cellOf(lo.row(f)), b = grid.cellOf(lo.row(g));
+  std::vector<BoxGrid::Cell> low_cell(nf);
+  for (Eigen::Index f = 0; f < nf; ++f) low_cell[f] = grid.cellOf(lo.row(f));
+  auto lowestSharedCell = [&low_cell](int f, int g) {
+    const BoxGrid::Cell &a = low_cell[f], &b = low_cell[g];
     return BoxGrid::Cell{std::max(a[0], b[0]), std::max(a[1], b[1]), std::max(a[2], b[2])};
   };
 
-  int count = 0;
-#pragma omp parallel for schedule(dynamic, 64) reduction(+ : count)
-  for (int c = 0; c < grid.numOccupied(); ++c) {
-    const BoxGrid::Cell cell = grid.occupiedCell(c);
-    for (const int* i = grid.begin(c); i != grid.end(c); ++i) {
-      if (skip[*i]) continue;
-      for (const int* j = i + 1; j != grid.end(c); ++j) {
-        const int f = *i, g = *j;
-        if (skip[g] || !boxesOverlap(f, g) || shareVertex(f, g) || lowestSharedCell(f, g) != cell)
-          continue;
-        count += meshing::trianglesIntersect(V.row(F(f, 0)), V.row(F(f, 1)), V.row(F(f, 2)),
-                                             V.row(F(g, 0)), V.row(F(g, 1)), V.row(F(g, 2)));
+  std::vector<std::array<int, 2>> pairs;
+#pragma omp parallel
+  {
+    std::vector<std::array<int, 2>> found;
+#pragma omp for schedule(dynamic, 64) nowait
+    for (int c = 0; c < grid.numOccupied(); ++c) {
+      const BoxGrid::Cell cell = grid.occupiedCell(c);
+      for (const int* i = grid.begin(c); i != grid.end(c); ++i) {
+        if (skip[*i]) continue;
+        for (const int* j = i + 1; j != grid.end(c); ++j) {
+          const int f = *i, g = *j;
+          if (!skip[g] && boxesOverlap(f, g) && lowestSharedCell(f, g) == cell &&
+              facesIntersect(P, G, f, g))
+            found.push_back({std::min(f, g), std::max(f, g)});
+        }
       }
     }
+#pragma omp critical
+    pairs.insert(pairs.end(), found.begin(), found.end());
   }
-  return count;
+  std::sort(pairs.begin(), pairs.end());
+  return pairs;
 }
 
 // "1 boundary edge" / "12 boundary edges".
 std::string counted(int n, const std::string& singular, const std::string& plural) {
   return std::to_string(n) + " " + (n == 1 ? singular : plural);
+}
+
+// "3 7 9": n numbers separated by spaces.
+std::string joined(const int* numbers, int n) {
+  std::string out = std::to_string(numbers[0]);
+  for (int i = 1; i < n; ++i) out += " " + std::to_string(numbers[i]);
+  return out;
 }
 
 }  // namespace
@@ -209,7 +259,9 @@ std::string SurfaceReport::message() const {
   }
   if (self_intersections > 0)
     problems.push_back(counted(self_intersections, "pair", "pairs") +
-                       " of self-intersecting faces");
+                       " of self-intersecting faces (first: the triangles through vertices " +
+                       joined(first_intersection.data(), 3) + " and " +
+                       joined(first_intersection.data() + 3, 3) + ")");
   if (problems.empty()) return "surface is ok";
   std::string out = problems[0];
   for (size_t i = 1; i < problems.size(); ++i) out += "; " + problems[i];
@@ -232,7 +284,13 @@ SurfaceReport checkSurface(const Points& V, const Triangles& F, double weld_tole
   r.degenerate_faces = countDegenerateFaces(V, F);
   const std::vector<int> first = firstWithinTolerance(V, weld_tolerance);
   for (int i = 0; i < r.vertices; ++i) r.duplicate_vertices += first[i] != i;
-  if (check_self_intersections) r.self_intersections = countSelfIntersections(V, F, first);
+  if (check_self_intersections) {
+    r.intersecting_faces = selfIntersections(V, F, first);
+    r.self_intersections = static_cast<int>(r.intersecting_faces.size());
+    if (r.self_intersections > 0)
+      for (int k = 0; k < 6; ++k)
+        r.first_intersection[k] = F(r.intersecting_faces[0][k / 3], k % 3);
+  }
   return r;
 }
 
