@@ -123,8 +123,8 @@ inline Surface gridBox(const Vec3& lo, const Vec3& hi, const std::array<int, 3>&
   auto vertex = [&](const std::array<int, 3>& p) {
     auto it = index.find(p);
     if (it != index.end()) return it->second;
-    v.push_back(lo + (hi - lo).cwiseProduct(Vec3(p[0], p[1], p[2]).cwiseQuotient(
-                                                Vec3(n[0], n[1], n[2]))));
+    v.push_back(
+        lo + (hi - lo).cwiseProduct(Vec3(p[0], p[1], p[2]).cwiseQuotient(Vec3(n[0], n[1], n[2]))));
     return index[p] = static_cast<int>(v.size()) - 1;
   };
   std::vector<std::array<int, 3>> f;

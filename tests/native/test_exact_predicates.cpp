@@ -80,8 +80,8 @@ struct Big {
       r.negative = a.negative;
       std::uint64_t carry = 0;
       for (size_t k = 0; k < std::max(a.limbs.size(), b.limbs.size()) || carry; ++k) {
-        const std::uint64_t t = carry + (k < a.limbs.size() ? a.limbs[k] : 0) +
-                                (k < b.limbs.size() ? b.limbs[k] : 0);
+        const std::uint64_t t =
+            carry + (k < a.limbs.size() ? a.limbs[k] : 0) + (k < b.limbs.size() ? b.limbs[k] : 0);
         r.limbs.push_back(static_cast<std::uint32_t>(t));
         carry = t >> 32;
       }
@@ -158,10 +158,9 @@ TEST(ExactPredicates, Orient3dIsExactWhereDoublesCancel) {
     auto at = [p](const Vec3& x) -> Vec3 { return x * std::ldexp(1.0, p); };
     const Vec3 b = a + M.row(0).transpose(), c = a + M.row(1).transpose(),
                d = a + M.row(2).transpose(), flat = a + (M.row(0) + M.row(1)).transpose();
-    for (const auto& [points, expected] :
-         {std::make_pair(std::array<Vec3, 4>{a, b, c, d}, 1),
-          std::make_pair(std::array<Vec3, 4>{a, c, b, d}, -1),
-          std::make_pair(std::array<Vec3, 4>{a, b, c, flat}, 0)}) {
+    for (const auto& [points, expected] : {std::make_pair(std::array<Vec3, 4>{a, b, c, d}, 1),
+                                           std::make_pair(std::array<Vec3, 4>{a, c, b, d}, -1),
+                                           std::make_pair(std::array<Vec3, 4>{a, b, c, flat}, 0)}) {
       const Vec3 A = at(points[0]), B = at(points[1]), C = at(points[2]), D = at(points[3]);
       ASSERT_EQ(referenceOrient3d(A, B, C, D, 200), expected);
       EXPECT_EQ(orient3dSign(A, B, C, D), expected) << "trial " << trial;

@@ -270,8 +270,8 @@ int pairCount(const std::vector<Vec3>& points, const Triangles& F) {
 TEST(SurfaceCheck, NeighboursAreTestedAwayFromWhatTheyShare) {
   const Vec3 a(0, 0, 0), b(1, 0, 0), c(0.5, 1, 0);
   const Triangles edge_pair = (Triangles(2, 3) << 0, 1, 2, 0, 1, 3).finished();
-  EXPECT_EQ(pairCount({a, b, c, Vec3(0.3, 0.5, 0)}, edge_pair), 1);   // folded onto the first
-  EXPECT_EQ(pairCount({a, b, c, Vec3(0.3, -0.5, 0)}, edge_pair), 0);  // flat, other side
+  EXPECT_EQ(pairCount({a, b, c, Vec3(0.3, 0.5, 0)}, edge_pair), 1);     // folded onto the first
+  EXPECT_EQ(pairCount({a, b, c, Vec3(0.3, -0.5, 0)}, edge_pair), 0);    // flat, other side
   EXPECT_EQ(pairCount({a, b, c, Vec3(0.3, 0.5, 1e-9)}, edge_pair), 0);  // a sliver of an angle
   EXPECT_EQ(pairCount({a, b, c}, (Triangles(2, 3) << 0, 1, 2, 0, 2, 1).finished()), 1);
 
@@ -291,9 +291,10 @@ TEST(SurfaceCheck, NeighboursAreTestedAwayFromWhatTheyShare) {
 // some scale between 1e-4 and 1e4; its near-coplanar neighbours (and the long thin triangles of
 // fan-triangulated n-gon ends, now tested too) must pass at every scale, exactly.
 TEST(SurfaceCheck, CleanSurfacesPassAtEveryScale) {
-  const Mat3 generic = (Eigen::AngleAxisd(0.1, Vec3::UnitZ()) *
-                        Eigen::AngleAxisd(0.7, Vec3::UnitY()) * Eigen::AngleAxisd(0.3, Vec3::UnitX()))
-                           .toRotationMatrix();
+  const Mat3 generic =
+      (Eigen::AngleAxisd(0.1, Vec3::UnitZ()) * Eigen::AngleAxisd(0.7, Vec3::UnitY()) *
+       Eigen::AngleAxisd(0.3, Vec3::UnitX()))
+          .toRotationMatrix();
   // 90 degrees about y as Blender's float32 sine and cosine make it.
   const Mat3 quarter = (Mat3() << -4.371139e-8, 0, 1, 0, 1, 0, -1, 0, -4.371139e-8).finished();
   const Surface bar = shapes::gridBox(Vec3(-0.5, -0.5, 0), Vec3(0.5, 0.5, 4), {4, 4, 16});

@@ -18,8 +18,8 @@ bool inSegmentBox(const Vec2& p, const Vec2& a, const Vec2& b) {
 
 // Closed segments pq and ab meet, given the orientation signs o1 = (p, q, a), o2 = (p, q, b),
 // o3 = (a, b, p) and o4 = (a, b, q).
-bool segmentsIntersect2d(const Vec2& p, const Vec2& q, const Vec2& a, const Vec2& b, int o1,
-                         int o2, int o3, int o4) {
+bool segmentsIntersect2d(const Vec2& p, const Vec2& q, const Vec2& a, const Vec2& b, int o1, int o2,
+                         int o3, int o4) {
   if (o1 != o2 && o3 != o4) return true;
   // Collinear touching: an endpoint of one segment lies on the other.
   return (o1 == 0 && inSegmentBox(a, p, q)) || (o2 == 0 && inSegmentBox(b, p, q)) ||
@@ -29,7 +29,7 @@ bool segmentsIntersect2d(const Vec2& p, const Vec2& q, const Vec2& a, const Vec2
 // A point is in or on a triangle when its orientation signs against the three edges do not
 // disagree.
 bool insideBySides(int s0, int s1, int s2) {
-  const bool negative = s0 < 0 || s1 < 0 || s2 < 0, positive = s0 > 0 || s1 > 0 || s2 > 0;
+  const bool negative = s0 < 0 || s1 < 0 || s2<0, positive = s0> 0 || s1 > 0 || s2 > 0;
   return !(negative && positive);
 }
 
@@ -73,8 +73,8 @@ class Flattening {
 };
 
 // Closed segment pq meets closed triangle abc, given sp = orient3dSign(a, b, c, p) and sq.
-bool segmentHitsTriangle(const Vec3& p, const Vec3& q, const Vec3& a, const Vec3& b,
-                         const Vec3& c, int sp, int sq) {
+bool segmentHitsTriangle(const Vec3& p, const Vec3& q, const Vec3& a, const Vec3& b, const Vec3& c,
+                         int sp, int sq) {
   if (sp == sq && sp != 0) return false;
   if (sp == 0 && sq == 0) {
     const Flattening flat(a, b, c);
