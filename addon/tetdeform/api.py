@@ -976,11 +976,12 @@ def compatible_state(mesh, surface_targets, metric="lsd", **options):
     stops when it stagnates. options: solver options (max_iterations, ...) and the untangler's
     caps max_outer (eps updates) and max_inner (L-BFGS iterations per eps).
 
-    Raises ValueError naming the tets and vertices that stay inverted when no flip-free interior
-    is found: tets with all four vertices on the surface that the target inverts (no interior
-    vertex can fix them: the mesh needs interior vertices there; the error's held_tets lists
-    them), or a target with no fill (e.g. a surface intersecting itself), saying why the
-    untangler stopped."""
+    Raises ValueError when no flip-free interior is found, saying what was found: a target
+    surface inside out (mirrored: it encloses a negative volume; refused before untangling),
+    tets with all four vertices on the surface that the target inverts (no interior vertex can
+    fix them: the mesh needs interior vertices there; the error's held_tets lists them), or that
+    the untangler stopped and why; and where the target surface intersects itself, if it does.
+    The error's target_problem is "inside out", "self-intersecting" or "none"."""
     if not isinstance(mesh, TetMesh):
         raise ValueError(f"mesh must be a TetMesh, got {type(mesh).__name__}")
     n = mesh.num_surface_vertices
@@ -995,6 +996,7 @@ def compatible_state(mesh, surface_targets, metric="lsd", **options):
     if not r["ok"]:
         error = ValueError(f"compatible_state: {r['message']}")
         error.held_tets = np.asarray(r["held_inverted"], dtype=np.int32)
+        error.target_problem = r["target_problem"]
         raise error
     q = metrics(mesh, r["positions"], metric)
     stats = {"status": r["status"], "iterations": r["iterations"], "seconds": r["seconds"],

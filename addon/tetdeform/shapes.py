@@ -40,15 +40,29 @@ def tet_state(mesh, embedding, surface, label, metric="lsd"):
         fit = api.fit_cage(mesh, embedding, surface, metric=metric)
         return fit.positions, np.asarray(fit.residual)
     except ValueError as error:
-        if len(getattr(error, "held_tets", ())):
-            # A bind made before Bind added interior vertices across thin parts, or one whose
-            # thin parts this shape folds within a tet of surface vertices.
-            raise operators.UserError(
-                f"No flip-free tets fill {label}: {error}. Press Bind again (Bind now puts "
+        raise operators.UserError(_refusal(label, error)) from None
+
+
+def _refusal(label, error):
+    """The user's sentence for a shape no flip-free tets fill: what was found, and what to do."""
+    problem = getattr(error, "target_problem", "none")
+    if problem == "inside out":
+        return (f"{label[:1].upper() + label[1:]} is mirrored (inside out), so no flip-free tets "
+                f"fill it: {error}. A negative scale applied to the shape, or a key made by "
+                "mirroring it (a Mirror modifier's, say), does this: mirror it back (scale by -1 "
+                "along the same axis), or make the mirrored pose with Shape Key Specials > "
+                "Mirror Shape Key, which swaps the left and right vertices instead. Nothing was "
+                "changed")
+    if problem == "self-intersecting":
+        return (f"No flip-free tets fill {label}: {error}. Move those faces apart in the shape "
+                "(the vertex numbers are the mesh's). Nothing was changed")
+    if len(getattr(error, "held_tets", ())):
+        # A bind made before Bind added interior vertices across thin parts, or one whose
+        # thin parts this shape folds within a tet of surface vertices.
+        return (f"No flip-free tets fill {label}: {error}. Press Bind again (Bind now puts "
                 "interior vertices into tets spanning a thin part; if that is not enough, lower "
-                "Max Volume first). Nothing was changed") from None
-        raise operators.UserError(f"No flip-free tets fill {label}: {error}. Does the shape "
-                                  "intersect itself? Nothing was changed") from None
+                "Max Volume first). Nothing was changed")
+    return f"No flip-free tets fill {label}: {error}. Nothing was changed"
 
 
 def anchor_vertices(obj, embedding, name):

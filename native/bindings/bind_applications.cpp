@@ -133,17 +133,20 @@ void bindApplications(py::module_& m) {
           r = compatibleState(mesh, vertices, targets, o);
         }
         const std::string stop = untangleStopName(r.untangle_stop);
+        const std::string target = targetProblemName(r.target_problem);
         std::vector<int> held = std::move(r.held_inverted);
         py::dict d = compatibleDict(std::move(r));
         d["untangle_stop"] = stop;
         d["held_inverted"] = std::move(held);
+        d["target_problem"] = target;
         return d;
       },
       py::arg("mesh"), py::arg("vertices"), py::arg("targets"), py::arg("metric") = "lsd",
       py::arg("options") = SolverOptions(), py::arg("max_outer") = UntangleOptions().max_outer,
       py::arg("max_inner") = UntangleOptions().max_inner,
       "Mesh positions with vertices at targets (#n, 3) and the rest untangled, then minimised; "
-      "held_inverted: tets with all four vertices given and inverted at the targets.");
+      "held_inverted: tets with all four vertices given and inverted at the targets; "
+      "target_problem: what the target surface shows when none is found.");
 
   m.def(
       "fit_cage",

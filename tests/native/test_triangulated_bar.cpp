@@ -102,6 +102,7 @@ TEST(TriangulatedBar, WithoutInteriorVerticesTheTwist720IsRefusedNamingHeldTets)
       compatibleState(mesh, firstVertices(482), twistAboutVertical(s.V, 720, kLength));
   ASSERT_FALSE(r.ok);
   EXPECT_EQ(r.untangle_stop, UntangleStop::HeldInverted);
+  EXPECT_EQ(r.target_problem, TargetProblem::None);  // the twisted surface itself is fine
   ASSERT_FALSE(r.held_inverted.empty());
   for (int tet : r.held_inverted) EXPECT_TRUE((mesh.tets().row(tet).array() < 482).all());
   EXPECT_NE(r.message.find("all four vertices of each are on the surface"), std::string::npos)

@@ -105,13 +105,16 @@ TEST(Untangle, MeshBindToATwist360IsFlipFreeWithTheSurfaceExact) {
 TEST(Untangle, HeldTetsInvertedInTheTargetAreRefusedUpFrontAndNamed) {
   // A mirror image turns every tet inside out; the 2 x 2 x 4 bar has tets with all four
   // vertices on the surface, which no interior placement changes: refused before untangling.
+  // One surface vertex is left free, so the targets make no whole surface to check.
   const TetMesh bar = makeBar(2, 2, 4, 1.0, 1.0, 2.0, 6);
-  const std::vector<int> surface = boxSurfaceVertices(bar);
+  std::vector<int> surface = boxSurfaceVertices(bar);
+  surface.pop_back();
   Points targets = surfaceTargets(bar, surface);
   targets.col(0) = -targets.col(0);
   const CompatibleResult r = compatibleState(bar, surface, targets);
   EXPECT_FALSE(r.ok);
   EXPECT_EQ(r.untangle_stop, UntangleStop::HeldInverted);
+  EXPECT_EQ(r.target_problem, TargetProblem::None);
   ASSERT_FALSE(r.held_inverted.empty());
   std::vector<char> on_surface(bar.numVertices(), 0);
   for (int v : surface) on_surface[v] = 1;
@@ -128,10 +131,54 @@ TEST(Untangle, HeldTetsInvertedInTheTargetAreRefusedUpFrontAndNamed) {
   EXPECT_EQ(r.iterations, 0);  // nothing tried
 }
 
-TEST(Untangle, StopsOnStagnationWhenNoFillExistsAndSaysSo) {
-  // A cube filled by 12 tets around one free centre vertex, its corners mirrored: every tet
-  // can move, but no centre position is inside all 12 inverted faces. The untangler must stop
-  // because it stopped improving, long before its caps.
+TEST(Untangle, MirroredTargetIsRefusedAsInsideOut) {
+  // The whole surface mirrored encloses minus the rest volume: no positive tets fill it, which
+  // is said at once (it used to be "held tets", or a stagnation blamed on self-intersection).
+  const TetMesh bar = makeBar(2, 2, 4, 1.0, 1.0, 2.0, 6);
+  const std::vector<int> surface = boxSurfaceVertices(bar);
+  Points targets = surfaceTargets(bar, surface);
+  targets.col(0) = -targets.col(0);
+  const CompatibleResult r = compatibleState(bar, surface, targets);
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.target_problem, TargetProblem::InsideOut);
+  EXPECT_EQ(r.message,
+            "no flip-free interior found for the target: the target surface is inside out "
+            "(mirrored): it encloses a volume of -2 where the rest shape encloses 2");
+  EXPECT_EQ(r.iterations, 0);  // nothing tried
+  EXPECT_FALSE(r.inverted.empty());
+  EXPECT_LE(r.min_det, 0.0);
+}
+
+TEST(Untangle, AMirroredPieceIsNamed) {
+  // Two bars in one mesh, the second mirrored in place: the total volume stays positive, the
+  // second piece's is negative, and the message says which piece.
+  const TetMesh one = makeBar(2, 2, 4, 1.0, 1.0, 2.0, 6);
+  const int n = one.numVertices();
+  Points rest(2 * n, 3);
+  rest << one.rest(), one.rest().rowwise() + Eigen::RowVector3d(3, 0, 0);
+  Tets tets(2 * one.numTets(), 4);
+  tets << one.tets(), (one.tets().array() + n).matrix();
+  const TetMesh two(rest, tets);
+  std::vector<int> surface = boxSurfaceVertices(one);
+  for (int v : boxSurfaceVertices(one)) surface.push_back(v + n);
+  Points targets(surface.size(), 3);
+  for (size_t i = 0; i < surface.size(); ++i) targets.row(i) = rest.row(surface[i]);
+  for (size_t i = surface.size() / 2; i < surface.size(); ++i)
+    targets(i, 0) = 7 - targets(i, 0);  // x -> 3.5 - (x - 3.5)
+  const CompatibleResult r = compatibleState(two, surface, targets);
+  EXPECT_EQ(r.target_problem, TargetProblem::InsideOut);
+  EXPECT_NE(r.message.find("the target surface (the piece through vertex " + std::to_string(n) +
+                           ") is inside out (mirrored): it encloses a volume of -2 where the "
+                           "rest shape encloses 2"),
+            std::string::npos)
+      << r.message;
+}
+
+TEST(Untangle, StopsOnStagnationWhenNoFillExistsAndSaysWhere) {
+  // A cube filled by 12 tets around one free centre vertex, a corner pulled down through the
+  // bottom: every tet can move, but no centre position is inside all 12 faces. The untangler
+  // must stop because it stopped improving, long before its caps, and the message say that the
+  // target surface intersects itself, and where.
   Points V(9, 3);
   for (int c = 0; c < 8; ++c) V.row(c) << (c & 1), ((c >> 1) & 1), ((c >> 2) & 1);
   V.row(8) << 0.5, 0.5, 0.5;
@@ -142,15 +189,23 @@ TEST(Untangle, StopsOnStagnationWhenNoFillExistsAndSaysSo) {
   const TetMesh cube(V, T);  // orients each tet positively
   std::vector<int> corners = {0, 1, 2, 3, 4, 5, 6, 7};
   Points targets = V.topRows(8);
-  targets.col(0) = -targets.col(0);
+  targets.row(7) << 0.5, 0.5, -0.5;
   const CompatibleResult r = compatibleState(cube, corners, targets);
   EXPECT_FALSE(r.ok);
   EXPECT_TRUE(r.held_inverted.empty());
   EXPECT_EQ(r.untangle_stop, UntangleStop::Stagnated);
+  EXPECT_EQ(r.target_problem, TargetProblem::SelfIntersecting);
+  EXPECT_EQ(r.message.rfind("no flip-free interior found for the target: the target surface "
+                            "intersects itself: 6 pairs of its faces meet, first the triangles "
+                            "through vertices ",
+                            0),
+            0u)
+      << r.message;
   EXPECT_NE(r.message.find("stagnated"), std::string::npos) << r.message;
   EXPECT_NE(r.message.find("stay inverted"), std::string::npos) << r.message;
+  EXPECT_EQ(r.message.find('?'), std::string::npos) << r.message;
   EXPECT_LT(r.seconds, 1.0);
-  std::printf("mirrored cube: %s (%.3f s)\n", r.message.c_str(), r.seconds);
+  std::printf("cube with a corner through its bottom: %s (%.3f s)\n", r.message.c_str(), r.seconds);
 }
 
 TEST(Untangle, CageFitIsFlipFreeWithASmallResidual) {

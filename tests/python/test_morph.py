@@ -81,8 +81,15 @@ def test_inputs_are_checked(slender, twisted):
 def test_compatible_state_reports_where_no_interior_exists(slender):
     mesh = slender[0]
     n = mesh.num_surface_vertices
-    with pytest.raises(ValueError, match=r"stay inverted \(first: tet \d+ with vertices"):
+    with pytest.raises(ValueError, match=r"the target surface is inside out \(mirrored\)"):
         td.compatible_state(mesh, mesh.vertices[:n] * [-1, 1, 1], max_outer=5)
+    folded = mesh.vertices[:n].copy()
+    folded[folded[:, 2] > 8.0, 2] -= 6.0  # the top third pushed down into the bar
+    with pytest.raises(ValueError, match=r"the target surface intersects itself: \d+ pairs of its "
+                                         r"faces meet, first the triangles through vertices "
+                                         r"\d+ \d+ \d+ and \d+ \d+ \d+; \d+ tets stay inverted "
+                                         r"\(first: tet \d+ with vertices"):
+        td.compatible_state(mesh, folded, max_outer=5)
 
 
 def test_compatible_state_twist_360(slender, twisted):

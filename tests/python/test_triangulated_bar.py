@@ -71,3 +71,28 @@ def test_tets_of_surface_vertices_only_are_named_and_refused_up_front(surface):
 def test_untangler_caps_are_checked(mesh, surface):
     with pytest.raises(ValueError, match="max_outer must be an integer >= 1"):
         td.compatible_state(mesh, surface[0], max_outer=0)
+
+
+def test_a_mirrored_target_is_refused_as_inside_out(surface, mesh):
+    V, _F = surface
+    with pytest.raises(ValueError) as caught:
+        td.compatible_state(mesh, V * [-1.0, 1.0, 1.0])
+    assert caught.value.target_problem == "inside out"
+    assert str(caught.value) == (
+        "compatible_state: no flip-free interior found for the target: the target surface is "
+        "inside out (mirrored): it encloses a volume of -7 where the rest shape encloses 7")
+
+
+def test_a_self_intersecting_target_is_named_with_where(surface, mesh):
+    V, _F = surface
+    folded = V.copy()
+    top = folded[:, 2] > 5.0
+    folded[top, 2] -= 4.0  # the top 2 units pushed down into the bar
+    with pytest.raises(ValueError) as caught:
+        td.compatible_state(mesh, folded)
+    message = str(caught.value)
+    assert caught.value.target_problem == "self-intersecting"
+    assert message.startswith("compatible_state: no flip-free interior found for the target: the "
+                              "target surface intersects itself: ")
+    assert "pairs of its faces meet, first the triangles through vertices" in message
+    assert "?" not in message

@@ -21,6 +21,17 @@ struct CompatibleOptions {
   double data_weight = 1e4;  // the cage fit's data term (see UntangleProblem)
 };
 
+// What the target surface of a mesh bind shows when no flip-free state is found for it (checked
+// when the given vertices include the whole boundary, so that they make the target surface).
+enum class TargetProblem {
+  None,              // nothing found (or the boundary not all given)
+  InsideOut,         // a piece encloses no positive volume (mirrored): refused before untangling
+  SelfIntersecting,  // faces of the target surface intersect (SurfaceReport's test)
+};
+
+// "none", "inside out", "self-intersecting".
+const char* targetProblemName(TargetProblem problem);
+
 struct CompatibleResult {
   Points positions;  // #V by 3 (flip-free when ok)
   bool ok = false;
@@ -30,7 +41,8 @@ struct CompatibleResult {
   double seconds = 0.0;
   double min_det = 0.0;
   std::vector<int> inverted;  // tets with det J <= 0 (the untangler's min_det) at the end
-  UntangleStop untangle_stop = UntangleStop::Positive;  // why the untangler stopped
+  UntangleStop untangle_stop = UntangleStop::Positive;  // why the untangler stopped, if it ran
+  TargetProblem target_problem = TargetProblem::None;   // mesh bind: named in the message
   // Mesh bind: tets with all four vertices given (the surface) and inverted or flat at the
   // targets; when any, nothing is tried (only more interior vertices can help).
   std::vector<int> held_inverted;
@@ -38,7 +50,9 @@ struct CompatibleResult {
   double max_residual = 0.0;  // cage bind: the largest residual distance
 };
 
-// Mesh bind: vertices (#n) at targets (#n by 3), the rest flip-free.
+// Mesh bind: vertices (#n) at targets (#n by 3), the rest flip-free. When the vertices include
+// the whole boundary, a target surface that is inside out is refused at once, and when no state
+// is found the message says where the target surface intersects itself, if it does.
 CompatibleResult compatibleState(const TetMesh& mesh, const std::vector<int>& vertices,
                                  const Points& targets, const CompatibleOptions& options = {});
 

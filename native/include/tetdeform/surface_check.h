@@ -33,6 +33,8 @@ struct SurfaceReport {
   bool ok() const;
   // One user-facing sentence naming every problem found, or "surface is ok".
   std::string message() const;
+  // "the triangles through vertices 4 5 7 and 8 9 13": the first self-intersecting pair.
+  std::string firstIntersection() const;
 };
 
 // Report on surface V (#V by 3), F (#F by 3). Vertices closer than weld_tolerance count as

@@ -136,8 +136,7 @@ bool facesIntersect(const Points& P, const Triangles& G, int f, int g) {
       return meshing::trianglesIntersect(p(fc[0]), p(fc[1]), p(fc[2]), p(gc[0]), p(gc[1]),
                                          p(gc[2]));
     case 1:
-      return meshing::vertexNeighboursIntersect(p(fc[0]), p(fc[1]), p(fc[2]), p(gc[1]),
-                                                p(gc[2]));
+      return meshing::vertexNeighboursIntersect(p(fc[0]), p(fc[1]), p(fc[2]), p(gc[1]), p(gc[2]));
     case 2:
       return meshing::edgeNeighboursOverlap(p(fc[0]), p(fc[1]), p(fc[2]), p(gc[2]));
     default:
@@ -228,6 +227,11 @@ bool SurfaceReport::ok() const {
          duplicate_vertices == 0 && self_intersections == 0;
 }
 
+std::string SurfaceReport::firstIntersection() const {
+  return "the triangles through vertices " + joined(first_intersection.data(), 3) + " and " +
+         joined(first_intersection.data() + 3, 3);
+}
+
 std::string SurfaceReport::message() const {
   std::vector<std::string> problems;
   if (faces == 0) problems.push_back("surface has no faces");
@@ -259,9 +263,7 @@ std::string SurfaceReport::message() const {
   }
   if (self_intersections > 0)
     problems.push_back(counted(self_intersections, "pair", "pairs") +
-                       " of self-intersecting faces (first: the triangles through vertices " +
-                       joined(first_intersection.data(), 3) + " and " +
-                       joined(first_intersection.data() + 3, 3) + ")");
+                       " of self-intersecting faces (first: " + firstIntersection() + ")");
   if (problems.empty()) return "surface is ok";
   std::string out = problems[0];
   for (size_t i = 1; i < problems.size(); ++i) out += "; " + problems[i];

@@ -28,4 +28,18 @@ std::vector<BoundaryFace> boundaryFaces(const Tets& T) {
   return boundary;
 }
 
+Triangles outwardBoundary(const Tets& T) {
+  // The face opposite corner k, ordered so that corner k lies on its negative side.
+  constexpr int kOpposite[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
+  const std::vector<BoundaryFace> faces = boundaryFaces(T);
+  Triangles F(faces.size(), 3);
+  for (size_t f = 0; f < faces.size(); ++f) {
+    const int t = faces[f].tet;
+    int k = 0;
+    while (std::binary_search(faces[f].vertices.begin(), faces[f].vertices.end(), T(t, k))) ++k;
+    for (int j = 0; j < 3; ++j) F(f, j) = T(t, kOpposite[k][j]);
+  }
+  return F;
+}
+
 }  // namespace tetdeform::meshing

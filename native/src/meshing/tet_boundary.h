@@ -15,4 +15,8 @@ struct BoundaryFace {
 // Faces of tets T (#T by 4) that no other tet shares.
 std::vector<BoundaryFace> boundaryFaces(const Tets& T);
 
+// The boundary faces of positively oriented tets T (#T by 4) as triangles (#B by 3) whose
+// normals point out of their tets, in the order of boundaryFaces.
+Triangles outwardBoundary(const Tets& T);
+
 }  // namespace tetdeform::meshing
