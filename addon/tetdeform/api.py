@@ -232,7 +232,9 @@ class TetMesh:
 
 
 def check_surface(V, F, check_self_intersections=True):
-    """The native surface report: .ok, .closed_manifold, .message, and a count per problem."""
+    """The native surface report: .ok, .closed_manifold, .message, a count per problem, and
+    .intersecting_faces (#pairs, 2): the self-intersecting pairs of face indices (the exact test:
+    it does not depend on the surface's scale)."""
     V, F = _surface(V, F)
     return _native.check_surface(V, F, 0.0, bool(check_self_intersections))
 

@@ -35,6 +35,17 @@ void bindSurfaceCheck(py::module_& m) {
       .def_readonly("self_intersections", &SurfaceReport::self_intersections)
       .def_readonly("bad_indices", &SurfaceReport::bad_indices)
       .def_readonly("nonfinite_vertices", &SurfaceReport::nonfinite_vertices)
+      .def_property_readonly(
+          "intersecting_faces",
+          [](const SurfaceReport& r) {
+            const auto n = static_cast<py::ssize_t>(r.intersecting_faces.size());
+            py::array_t<int> pairs({n, py::ssize_t{2}});
+            auto out = pairs.mutable_unchecked<2>();
+            for (py::ssize_t i = 0; i < n; ++i)
+              for (py::ssize_t k = 0; k < 2; ++k) out(i, k) = r.intersecting_faces[i][k];
+            return pairs;
+          },
+          "(#pairs, 2) the self-intersecting pairs of face indices, the lower first, in order")
       .def_property_readonly("closed_manifold", &SurfaceReport::closedManifold)
       .def_property_readonly("ok", &SurfaceReport::ok)
       .def_property_readonly("message", &SurfaceReport::message)

@@ -164,5 +164,7 @@ def test_check_surface_refuses_crossing_cylinders_at_every_scale(scale):
     report = td.check_surface(_as_blender_hands_it_over(both_V, scale), both_F)
     reference = td.check_surface(_as_blender_hands_it_over(both_V, 1.0), both_F)
     assert report.self_intersections == reference.self_intersections > 0
+    assert report.intersecting_faces.shape == (report.self_intersections, 2)
+    assert np.array_equal(report.intersecting_faces, reference.intersecting_faces)
     assert report.message == reference.message
     assert "pairs of self-intersecting faces (first: the triangles through vertices" in report.message
