@@ -100,7 +100,7 @@ def show_tetdeform_tab():
     raise AssertionError("the TetDeform tab did not show in the sidebar")
 
 
-def wait_until(condition, what, timeout=20.0):
+def wait_until(condition, what, timeout=60.0):
     start = time.monotonic()
     while not condition():
         if time.monotonic() - start > timeout:
@@ -184,19 +184,27 @@ def steps():
     print("gui: playback of the keyed Empty (Space) drives Live too")
     scene.key_bend(bar, empty, [1, 40], degrees=60.0)
     bpy.context.scene.frame_set(1)
-    yield from wait_until(lambda: live_session().settled, "Live to settle at frame 1")
+
+    def on_the_empty():
+        members, expected = support.expected_handle_positions(bar, 0, rest)
+        return (live_session().settled
+                and np.abs(positions(bar, "TetDeform")[members] - expected).max() < 1e-4)
+    # settled alone may still be the pose before the frame change, which Live has not seen yet
+    yield from wait_until(on_the_empty, "Live to settle on the Empty at frame 1")
     at_rest = positions(bar, "TetDeform").copy()
     press('SPACE', x, y)
-    yield from wait_until(lambda: bpy.context.scene.frame_current >= 20, "playback to frame 20")
-    during = positions(bar, "TetDeform").copy()
-    check(np.abs(during[top] - at_rest[top]).max() > 0.1,
+    # Each frame played is a viewport redraw and a Live update on the main thread, over a second
+    # with Xvfb's software GL on a loaded machine (playback plays every frame): wait for the key
+    # to follow the frames however slowly they come, not for a frame number.
+    yield from wait_until(lambda: np.abs(positions(bar, "TetDeform")[top]
+                                         - at_rest[top]).max() > 0.1,
+                          "the key to follow the playback", 180.0)
+    check(bpy.context.scene.frame_current > 1,
           f"the key moved with the playback (frame {bpy.context.scene.frame_current})")
     press('SPACE', x, y)
     yield from wait_until(lambda: not bpy.context.screen.is_animation_playing, "playback to stop")
-    yield from wait_until(lambda: live_session().settled, "Live to settle after playback")
-    members, expected = support.expected_handle_positions(bar, 0, rest)
-    check(np.abs(positions(bar, "TetDeform")[members] - expected).max() < 1e-4,
-          f"settled on the Empty's pose at frame {bpy.context.scene.frame_current}")
+    yield from wait_until(on_the_empty, "Live to settle on the Empty after playback")
+    print(f"  ok, settled on the Empty's pose at frame {bpy.context.scene.frame_current}")
 
     print("gui: Esc leaves Live; the result stays, one finished operator")
     press('ESC', x, y)
