@@ -107,7 +107,7 @@ TEST(TriangulatedBar, WithoutInteriorVerticesTheTwist720IsRefusedNamingHeldTets)
   for (int tet : r.held_inverted) EXPECT_TRUE((mesh.tets().row(tet).array() < 482).all());
   EXPECT_NE(r.message.find("all four vertices of each are on the surface"), std::string::npos)
       << r.message;
-  EXPECT_LT(r.seconds, 0.1);  // found before any untangling
+  EXPECT_EQ(r.iterations, 0);  // found before any untangling (not timed: the machine may be loaded)
 }
 
 class TriangulatedBarTwist : public ::testing::TestWithParam<double> {};
