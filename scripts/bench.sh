@@ -7,6 +7,7 @@
 #   scripts/bench.sh sphere     only the dense UV sphere edits (issue 11, item 15)
 #   scripts/bench.sh cage       only the voxel-cage edits with many handle points (item 16)
 #   scripts/bench.sh live       only the live-editing sweeps in Blender (issue 10)
+#   scripts/bench.sh bake       only Bake Handles from the button in the window against headless
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -24,15 +25,35 @@ sphere_cases() {
 cage_cases() {
   for points in 20 100 500 6657; do "$core" cage "$points" 5 "$out"; done
 }
-# A script of the add-on in `blender -b`, the repository's add-on linked as a user add-on.
-blender_bench() {
-  local scripts
+# A command running Blender with the repository's add-on linked as a user add-on.
+with_addon() {
+  local scripts status=0
   scripts="$(mktemp -d)"
   mkdir -p "$scripts/addons"
   ln -s "$PWD/addon/tetdeform" "$scripts/addons/tetdeform"
-  OMP_WAIT_POLICY="${OMP_WAIT_POLICY:-PASSIVE}" BLENDER_USER_SCRIPTS="$scripts" \
-    blender -b --factory-startup --python-exit-code 1 --python "$1" -- "${@:2}"
+  OMP_WAIT_POLICY="${OMP_WAIT_POLICY:-PASSIVE}" BLENDER_USER_SCRIPTS="$scripts" "$@" || status=$?
   rm -rf "$scripts"
+  return "$status"
+}
+# A script of the add-on in `blender -b` (after it: the script's arguments).
+blender_bench() {
+  with_addon blender -b --factory-startup --python-exit-code 1 --python "$1" -- "${@:2}"
+}
+# A bake pressed in the window (Xvfb) against the same .blend baked headless (issue 19), medians
+# of 3: Bake Handles of 100 frames of the 3240-tet bar and of the 100k-vertex sphere in a voxel
+# cage, and Bake Morph of the demo's 48-frame Morph Bar.
+bake_cases() {
+  local dir name script=scripts/bench_bake_gui.py
+  dir="$(mktemp -d)"
+  for name in bar sphere morph; do
+    blender_bench "$script" --make "$dir/$name.blend" --scene "$name"
+    with_addon blender -b --factory-startup "$dir/$name.blend" --python-exit-code 1 \
+      --python "$script" -- --headless "$dir/$name.json"
+    with_addon xvfb-run -a -s "-screen 0 1600x900x24" blender --factory-startup \
+      --enable-event-simulate "$dir/$name.blend" --python-exit-code 1 --python "$script" -- \
+      --window "$dir/$name.json" --out bench/results/apps.jsonl
+  done
+  rm -rf "$dir"
 }
 # Live editing: a 90 degree sweep in 60 updates, a ~5k-tet cage of ~100k vertices (Auto, Cholesky,
 # CG) and a ~20k-tet mesh bind, against solving each step from scratch.
@@ -42,6 +63,7 @@ live_cases() {
 case "${1:-}" in
   sphere) sphere_cases; exit 0 ;;
   live) live_cases; exit 0 ;;
+  bake) bake_cases; exit 0 ;;
   cage) cage_cases; exit 0 ;;
 esac
 
@@ -87,4 +109,5 @@ fi
 if command -v blender >/dev/null; then
   blender_bench scripts/bench_blender.py --out bench/results/apps.jsonl --repeats 3
   live_cases
+  if command -v xvfb-run >/dev/null; then bake_cases; fi
 fi

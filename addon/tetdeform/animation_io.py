@@ -5,11 +5,12 @@ evaluated mesh, and the modal runner of worker-thread jobs (progress bar, Esc)."
 import os
 import re
 import struct
+import time
 
 import bpy
 import numpy as np
 
-from . import operators
+from . import helpers, operators
 
 _CONSTANT = 0  # index of 'CONSTANT' in Keyframe.interpolation (foreach_set takes the index)
 PC2_MAGIC = b"POINTCACHE2\0"
@@ -306,6 +307,121 @@ def registration(classes, attribute, settings_type):
 
 # --- running jobs ---------------------------------------------------------------------------
 
+# The runs in the window, for the panels: object name -> [operator bl_idname, status text,
+# whether a panel showed it since the last status].
+RUNNING = {}
+# The status bar and a panel showing it are redrawn at most this often (seconds): each redraw is
+# a redraw of the window, ~0.15 s of CPU under Xvfb's software GL, taken from the solver.
+STATUS_INTERVAL = 1.0
+
+
+def running_status(obj, operator):
+    """The status of operator's run on obj in the window ("frame 3 of 24, about 5 s left"), or
+    None when it runs on nothing of obj. Called by the panel that shows it."""
+    entry = RUNNING.get(obj.name)
+    if entry is None or entry[0] != operator:
+        return None
+    entry[2] = True
+    return entry[1]
+
+
+def time_left(fraction, elapsed):
+    """', about N s left' after `elapsed` seconds for `fraction` of the work, or ''."""
+    if not 0 < fraction < 1 or elapsed < 1.0:
+        return ""
+    seconds = elapsed * (1 - fraction) / fraction
+    return (f", about {max(round(seconds), 1)} s left" if seconds < 90 else
+            f", about {round(seconds / 60)} min left")
+
+
+class ObjectRuns:
+    """The runs of several selected objects as one run of ModalJobs: the active object's first,
+    their jobs one after the other, one progress bar over all their frames, and their reports
+    together, each naming its object (and its own time: runs have other_seconds, the time spent
+    on the others). Each object solves and writes as it would alone: one that fails while
+    solving or writing is reported, and the others go on (what was solved is not thrown away);
+    the bake fails only when all of them do."""
+
+    def __init__(self, runs, errors):
+        self.runs, self._errors = runs, errors
+        self.total = sum(run.total for run in runs)
+        self.cancel_message = runs[0].cancel_message
+        self._current = 0
+        self._failed = {}  # run index -> why it failed
+        self._since = None  # when the current run's job started
+
+    def _charge_others(self, number, since):
+        """Counts the time from since on as spent on run `number` only."""
+        seconds = time.perf_counter() - since
+        for other, run in enumerate(self.runs):
+            if other != number:
+                run.other_seconds += seconds
+
+    def _fail(self, error):
+        run = self.runs[self._current]
+        run.abort()
+        self._failed[self._current] = str(error)
+        self._current += 1
+
+    def next_job(self):
+        while self._current < len(self.runs):
+            try:
+                job = self.runs[self._current].next_job()
+            except self._errors as error:
+                self._fail(error)
+                continue
+            if job is not None:
+                self._since = time.perf_counter()
+                return job
+            self._current += 1
+        return None
+
+    def accept(self, outcome):
+        self._charge_others(self._current, self._since)
+        try:
+            self.runs[self._current].accept(outcome)
+        except self._errors as error:
+            self._fail(error)
+
+    def progress(self):
+        done = sum(run.total for run in self.runs[:self._current])
+        if self._current < len(self.runs):
+            done += self.runs[self._current].progress()
+        return done
+
+    def status(self):
+        number = min(self._current, len(self.runs) - 1)
+        run = self.runs[number]
+        done = int(self.progress())
+        return (f"frame {min(done + 1, self.total)} of {self.total} ('{run.object_name}', "
+                f"object {number + 1} of {len(self.runs)})")
+
+    def finish(self):
+        reports, failed = [], []
+        for number, run in enumerate(self.runs):
+            name = f"'{run.object_name}'"
+            since = time.perf_counter()
+            try:
+                if number in self._failed:
+                    raise operators.UserError(self._failed[number])
+                reports += [(level, f"{name}: {message}") for level, message in run.finish()]
+            except self._errors as error:
+                run.abort()
+                failed.append(f"{name}: {error}")
+            self._charge_others(number, since)
+        if len(failed) == len(self.runs):
+            raise operators.UserError("; ".join(failed))
+        return reports + [('ERROR', message) for message in failed]
+
+    def abort(self):
+        for run in self.runs:
+            run.abort()
+
+    @property
+    def object_names(self):
+        return [run.object_name for run in self.runs]
+
+
 class ModalJobs:
     """Mixin of an operator that runs a run object (run_class): a sequence of worker-thread jobs
     (operators.SolveJob or anything with start/done/cancel/outcome/iteration) prepared and
@@ -318,18 +434,49 @@ class ModalJobs:
         abort()              on Esc or an error: puts back what the run changed meanwhile
         cancel_message       reported on Esc
         status()             optional: where the run is, for the status bar ("frame 3 of 24")
+        object_name          optional: the object it runs on, whose panel shows the status
 
-    execute() runs it synchronously (scripts, background); invoke() modally with Esc."""
+    With several_objects, the operator runs on every selected mesh object the run class
+    applies to (run_class.applies(obj)), the active object first, as one ObjectRuns; the class
+    may read what all of them need in one pass (run_class.prepare(context, runs)). An error
+    while the runs are made or prepared refuses the whole operator before anything is solved,
+    naming the object: nothing is changed, and nothing solved is lost.
+
+    execute() runs it synchronously (scripts, background); invoke() modally with Esc, the status
+    bar (and the run's panel) saying where it is and the time left."""
 
     _errors = (operators.UserError, ValueError, RuntimeError)
 
     run_class = None  # the operator's run: run_class(context, active mesh object)
+    several_objects = False
 
     def make_run(self, context):
         obj = operators._mesh_object(context)
         if obj.mode != 'OBJECT':  # Edit-mode changes reach the mesh and keys only then
             bpy.ops.object.mode_set(mode='OBJECT')
-        return self.run_class(context, obj)
+        if not self.several_objects:
+            return self.run_class(context, obj)
+        objects = [obj] + [other for other in context.selected_objects if other != obj
+                           and helpers.is_mesh_object(other) and self.run_class.applies(other)]
+        runs = []
+        for other in objects:
+            try:
+                runs.append(self.run_class(context, operators.checked_mesh_object(other)))
+            except operators.UserError as error:
+                raise self._named(error, other.name, len(objects)) from None
+        prepare = getattr(self.run_class, "prepare", None)
+        if prepare is not None:
+            try:
+                prepare(context, runs)
+            except operators.UserError as error:
+                raise self._named(error, error.object_name or obj.name, len(objects)) from None
+        return runs[0] if len(runs) == 1 else ObjectRuns(runs, self._errors)
+
+    @staticmethod
+    def _named(error, name, count):
+        if count == 1:
+            return error
+        return operators.UserError(f"'{name}': {error}. Nothing was changed")
 
     def _report_all(self, reports):
         for level, message in reports:
@@ -378,21 +525,48 @@ class ModalJobs:
         wm.progress_begin(0, self._run.total)
         self._timer = wm.event_timer_add(0.02, window=context.window)
         wm.modal_handler_add(self)
+        self._started = self._shown = time.monotonic()
         self._status = None
+        self._names = getattr(self._run, "object_names", None) or \
+            [getattr(self._run, "object_name", None)]
         self._show_status(context)
         return {'RUNNING_MODAL'}
 
     def _show_status(self, context):
+        """Says where the run is in the status bar and its panel (on change only: each call
+        redraws the window)."""
         status = self._run.status() if hasattr(self._run, "status") else "running"
-        if status != self._status:  # set only on change: each call redraws the status bar
-            self._status = status
-            context.workspace.status_text_set(f"{self.bl_label}: {status}... Esc to cancel")
+        status += time_left(self._run.progress() / self._run.total,
+                            time.monotonic() - self._started)
+        if status == self._status:
+            return
+        first = self._status is None
+        self._status = status
+        context.workspace.status_text_set(f"{self.bl_label}: {status}... Esc to cancel")
+        # The sidebar is redrawn for a panel that shows the status (the first time, to find out;
+        # a sidebar on another tab has nothing to show, and redrawing it costs as much).
+        shown = any(RUNNING[name][2] for name in self._names if name in RUNNING)
+        for name in self._names:  # the class's idname: an instance's is 'OBJECT_OT_...'
+            RUNNING[name] = [type(self).bl_idname, status, False]
+        if first or shown:
+            self._redraw_sidebars(context)
+
+    @staticmethod
+    def _redraw_sidebars(context):
+        for area in context.window.screen.areas:
+            if area.type == 'VIEW_3D':
+                for region in area.regions:
+                    if region.type == 'UI' and region.width > 1:
+                        region.tag_redraw()
 
     def _end(self, context):
         wm = context.window_manager
         wm.event_timer_remove(self._timer)
         wm.progress_end()
         context.workspace.status_text_set(None)
+        for name in self._names:
+            RUNNING.pop(name, None)
+        self._redraw_sidebars(context)
 
     def modal(self, context, event):
         if event.type == 'ESC':
@@ -403,7 +577,9 @@ class ModalJobs:
             return {'CANCELLED'}
         if event.type == 'TIMER':
             context.window_manager.progress_update(self._run.progress())
-            self._show_status(context)
+            if time.monotonic() - self._shown >= STATUS_INTERVAL:
+                self._shown = time.monotonic()
+                self._show_status(context)
             if self._job.done:
                 return self._step(context)
         return {'PASS_THROUGH'} if event.type in operators._NAVIGATION else {'RUNNING_MODAL'}

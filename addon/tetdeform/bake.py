@@ -10,7 +10,7 @@ import numpy as np
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 from bpy.types import Operator, Panel, PropertyGroup
 
-from . import animation_io, operators, ui
+from . import animation_io, helpers, operators, ui
 
 DEFAULT_PREFIX = "TetDeform Bake"
 # Output AUTO writes a point cache past these: each shape key holds the whole mesh (12 bytes a
@@ -43,6 +43,7 @@ class FrameRangeOutput:
     stat_frames: IntProperty(name="Frames")
     stat_output: StringProperty(name="Output")
     stat_seconds: FloatProperty(name="Time")
+    stat_read_seconds: FloatProperty(name="Read Time")
     stat_solve_seconds: FloatProperty(name="Solve Time")
     stat_write_seconds: FloatProperty(name="Write Time")
     stat_iterations: IntProperty(name="Iterations")
@@ -151,8 +152,8 @@ class FrameBake:
     object-space points (self.points, one (#V, 3) array per frame from the first on) with the
     solves' figures, and finish(): writing them as keyed shape keys or a point cache in place of
     the previous bake of the same prefix, and the figures. A subclass solves (next_job, accept,
-    progress of animation_io.ModalJobs) and may act around the writing (_before_write,
-    _after_write, _reports)."""
+    progress of animation_io.ModalJobs) and may act after the writing (_after_write,
+    _reports)."""
 
     settings_attribute = None
 
@@ -170,8 +171,9 @@ class FrameBake:
         self.prefix = prefix
         self.points, self.stopped = [], None
         self.iterations, self.min_det, self.inverted = 0, np.inf, 0
-        self.solve_seconds = 0.0
+        self.solve_seconds = self.read_seconds = 0.0
         self.started = time.perf_counter()
+        self.other_seconds = 0.0  # spent on other objects of the same bake (ObjectRuns)
 
     def object(self):
         obj = bpy.data.objects.get(self.object_name)
@@ -189,9 +191,6 @@ class FrameBake:
         """What the status bar says while the bake runs."""
         return f"frame {min(int(self.progress()) + 1, self.total)} of {self.total}"
 
-    def _before_write(self, obj):
-        pass
-
     def _after_write(self, obj):
         pass
 
@@ -205,7 +204,6 @@ class FrameBake:
             raise operators.UserError(f"{self.stopped}. Nothing was baked")
         frames = self.frames[:len(self.points)]
         writing = time.perf_counter()
-        self._before_write(obj)
         if self.output == 'POINT_CACHE':  # first, so that a file that cannot be written
             stored, absolute = self.path   # leaves the previous bake as it was
             try:
@@ -225,7 +223,7 @@ class FrameBake:
             what = f"the point cache {absolute} (Mesh Cache modifier '{self.prefix}')"
         self._after_write(obj)
         end = time.perf_counter()
-        seconds = end - self.started
+        seconds = end - self.started - self.other_seconds
         self._store_stats(getattr(obj, self.settings_attribute), len(frames), seconds,
                           end - writing)
         reports = [('INFO', f"Baked frames {frames[0]}..{frames[-1]} in {seconds:.1f} s to "
@@ -246,6 +244,7 @@ class FrameBake:
         settings.stat_frames = frames
         settings.stat_output = "shape keys" if self.output == 'KEYS' else "point cache"
         settings.stat_seconds = seconds
+        settings.stat_read_seconds = self.read_seconds
         settings.stat_solve_seconds = self.solve_seconds
         settings.stat_write_seconds = write_seconds
         settings.stat_iterations = self.iterations
@@ -253,8 +252,66 @@ class FrameBake:
         settings.stat_inverted = self.inverted
 
 
+class FrameChain:
+    """The frames of one object's bake, solved one after the other on the worker thread (the
+    `problem` of an operators.SolveJob), each warm-started from the frame before; touches no
+    bpy data. inputs: the frames' operators.SolveInputs, read before; first: the first frame's
+    problem (built then, so that its errors are found before anything runs). points: the
+    solved frames' object-space vertex positions ((#V, 3) float32 each); stopped: why the chain
+    ended before its last frame (a sentence), or None."""
+
+    def __init__(self, frames, inputs, first, vertex_count):
+        self.frames, self.inputs, self.first = frames, list(inputs), first
+        self.vertex_count = vertex_count
+        self.points, self.stats, self.stopped = [], [], None
+
+    def solve(self, progress=None, cancel=None):
+        previous = None
+        for number, frame in enumerate(self.frames[:len(self.inputs)]):
+            try:
+                problem = self.first if number == 0 else self.inputs[number].problem(previous)
+            except operators.UserError as error:
+                self.stopped = f"Frame {frame}: {error}"
+                break
+            self.inputs[number] = None  # its mesh may be the frame's own: let it go
+            result = problem.solve(progress=progress, cancel=cancel)
+            if not result.ok:
+                self.stopped = _unreached(frame, result)
+                break
+            points = problem.solve_frame.object_points(result.points[:self.vertex_count])
+            self.points.append(points.astype(np.float32))
+            self.stats.append(result.stats)
+            previous = result
+        return self
+
+
+def read_frames(scene, runs):
+    """Sets each frame of the runs' ranges once, in order, and has every run whose range holds
+    it read its inputs there (BakeRun.read); then the frame the user was at again. Frames set in
+    one go without returning to Blender's event loop are evaluated but never drawn: drawing the
+    viewport at every frame made the button's bake 9x slower than the same bake headless. The
+    runs' previous bakes are switched off meanwhile (see _pause_bake). The window is frozen while
+it reads: each run's read_seconds says how long."""
+    started = time.perf_counter()
+    original = (scene.frame_current, scene.frame_subframe)
+    paused = [(run, _pause_bake(run.object(), run.prefix)) for run in runs]
+    try:
+        for frame in sorted(set().union(*(run.frames for run in runs))):
+            scene.frame_set(frame)
+            for run in runs:
+                if run.frames[0] <= frame <= run.frames[-1]:
+                    run.read(frame)
+    finally:
+        for run, what in paused:
+            _resume_bake(run.object(), what)
+        scene.frame_set(original[0], subframe=original[1])
+    for run in runs:
+        run.read_seconds = time.perf_counter() - started
+
+
 class BakeRun(FrameBake):
-    """The frames of one bake of the handles, solved one after the other, each from the frame
+    """One object's bake of the handles: every frame's inputs read first (read_frames, on
+    Blender's main thread), then the frames solved as one job (FrameChain), each from the frame
     before (see animation_io.ModalJobs)."""
 
     settings_attribute = "tetdeform_bake"
@@ -266,62 +323,68 @@ class BakeRun(FrameBake):
             raise operators.UserError("Give the bake a Key Prefix")
         super().__init__(context, obj, prefix)
         self.original_frame = (self.scene.frame_current, self.scene.frame_subframe)
-        self.previous = None
-        self._job = None
         self._reads = operators.CachedReads()
-        self._paused = _pause_bake(obj, self.prefix)
+        self._inputs, self._first, self._read_stop = [], None, None
+        self._chain = self._job = None
+
+    @staticmethod
+    def applies(obj):
+        """Whether a selected object is one to bake: bound or given handles."""
+        return helpers.is_bound(obj) or len(obj.tetdeform.handles) > 0
+
+    @classmethod
+    def prepare(cls, context, runs):
+        read_frames(context.scene, runs)
+
+    def read(self, frame):
+        """Reads the inputs at frame (the scene's current one). An error at the first frame
+        refuses the bake; at a later one, the bake stops there."""
+        if self._read_stop is not None:
+            return
+        try:
+            inputs = operators.gather_inputs(self.object(), self._reads)
+            if not self._inputs:
+                self._first = inputs.problem()
+        except operators.UserError as error:
+            if not self._inputs:
+                raise operators.UserError(str(error), self.object_name) from None
+            self._read_stop = f"Frame {frame}: {error}"
+            return
+        self._inputs.append(inputs)
 
     def next_job(self):
-        if self.stopped is not None or len(self.points) == self.total:
+        if self._chain is not None:
             return None
-        frame = self.frames[len(self.points)]
-        self.scene.frame_set(frame)
-        try:
-            problem = operators.gather(self.object(), start=self.previous, reads=self._reads)
-        except operators.UserError as error:
-            self.stopped = f"Frame {frame}: {error}"
-            return None
-        self._job = operators.SolveJob(problem)
+        if not self._inputs:  # not read along with other runs (read_frames)
+            self.prepare(self.context, [self])
+        self._chain = FrameChain(self.frames, self._inputs, self._first,
+                                 len(self.object().data.vertices))
+        self._inputs = []
+        self._job = operators.SolveJob(self._chain)
         self._job.start()
         return self._job
 
     def progress(self):
-        done = len(self.points)
-        if self._job is None or done == self.total:
+        if self._chain is None:
+            return 0
+        done = len(self._chain.points)
+        if self._job.done or done == self.total:
             return done
-        return done + min(self._job.iteration / self._job.problem.options.max_iterations, 0.99)
+        return done + min(self._job.iteration / self._first.options.max_iterations, 0.99)
 
-    def accept(self, result):
-        if not result.ok:
-            self.stopped = _unreached(self.frames[len(self.points)], result)
-            return
-        obj = self.object()
-        self.points.append(operators.result_object_points(obj, result).astype(np.float32))
-        self.previous = result
-        stats = result.stats
-        self.add_figures(stats["iterations"], stats["seconds"], stats["min_det"],
-                         stats["inverted"])
-
-    def _restore_frame(self):
-        frame, subframe = self.original_frame
-        self.scene.frame_set(frame, subframe=subframe)
+    def accept(self, chain):
+        self.points = chain.points
+        self.stopped = chain.stopped or self._read_stop
+        for stats in chain.stats:
+            self.add_figures(stats["iterations"], stats["seconds"], stats["min_det"],
+                             stats["inverted"])
 
     def abort(self):
-        obj = bpy.data.objects.get(self.object_name)
-        if obj is not None:
-            _resume_bake(obj, self._paused)
-        self._restore_frame()
-
-    def finish(self):
-        self._restore_frame()
-        return super().finish()
-
-    def _before_write(self, obj):
-        _resume_bake(obj, self._paused)  # what remove_bake does not remove stays as it was
-        self._paused = []
+        pass  # read_frames put the frame and the previous bake back; nothing else was changed
 
     def _after_write(self, obj):
-        self._restore_frame()  # evaluates the new bake at the user's frame
+        frame, subframe = self.original_frame
+        self.scene.frame_set(frame, subframe=subframe)  # evaluates the new bake at that frame
 
 
 class OBJECT_OT_tetdeform_bake(animation_io.ModalJobs, operators._MeshOperator, Operator):
@@ -332,6 +395,7 @@ class OBJECT_OT_tetdeform_bake(animation_io.ModalJobs, operators._MeshOperator, 
     bl_options = {'REGISTER', 'UNDO'}
 
     run_class = BakeRun
+    several_objects = True
 
 
 class OBJECT_OT_tetdeform_bake_clear(operators._MeshOperator, Operator):
@@ -374,13 +438,19 @@ def draw_panel(layout, context, settings, more, operator, clear_operator):
         layout.prop(settings, "cache_file")
     for name in more:
         layout.prop(settings, name)
+    running = animation_io.running_status(context.active_object, operator)
+    if running is not None:
+        ui._message(layout, f"Baking {running}", 'TIME')
     row = layout.row(align=True)
+    row.enabled = running is None
     row.operator(operator, icon='REC')
     row.operator(clear_operator, text="", icon='X')
     if settings.has_stats:
         animation_io.draw_figures(layout, (
             ("Baked", f"{settings.stat_frames} frames, {settings.stat_output}"),
             ("Time", f"{settings.stat_seconds:.2f} s"),
+            *([("Reading frames", f"{settings.stat_read_seconds:.2f} s")]
+              if settings.stat_read_seconds > 0 else []),
             ("Solving", f"{settings.stat_solve_seconds:.2f} s"),
             ("Writing", f"{settings.stat_write_seconds:.2f} s"),
             ("Iterations", str(settings.stat_iterations)),

@@ -71,6 +71,11 @@ class MorphBakeRun(bake.FrameBake):
         self.morph.problem.samples = samples
         self.morph.problem.crossfade_tolerance = 0.0  # the frames' own values, exactly
 
+    @staticmethod
+    def applies(obj):
+        """Whether a selected object is one to bake: it has a morph (its slider)."""
+        return obj.tetdeform_morph.name.strip() in obj.keys()
+
     def next_job(self):
         return self.morph.next_job()
 
@@ -116,6 +121,7 @@ class OBJECT_OT_tetdeform_morph_bake(animation_io.ModalJobs, operators._MeshOper
     bl_options = {'REGISTER', 'UNDO'}
 
     run_class = MorphBakeRun
+    several_objects = True
 
 
 class OBJECT_OT_tetdeform_morph_bake_clear(operators._MeshOperator, Operator):

@@ -28,7 +28,12 @@ STRETCH_LIMIT = 2.0
 
 
 class UserError(Exception):
-    """A problem the user can fix; operators report its message as it is."""
+    """A problem the user can fix; operators report its message as it is. object_name: the
+    object it is about, for an operator working on several."""
+
+    def __init__(self, message, object_name=None):
+        super().__init__(message)
+        self.object_name = object_name
 
 
 def _diagonal(points):
@@ -52,7 +57,11 @@ def object_mode(context):
 
 
 def _mesh_object(context):
-    obj = context.active_object
+    return checked_mesh_object(context.active_object)
+
+
+def checked_mesh_object(obj):
+    """obj, refused unless it is a mesh object of its own mesh."""
     if not helpers.is_mesh_object(obj):
         raise UserError("Select a mesh object first")
     if obj.data.users > 1:
@@ -208,10 +217,14 @@ def _group_members(obj, name, role):
 
 
 class Reads:
-    """What gather() reads from an object: its checked bind and its vertex groups."""
+    """What gather() reads from an object: its checked bind, the bind's tet mesh in the solve
+    frame and its vertex groups."""
 
     def bind(self, obj):
         return load_current_bind(obj)
+
+    def solve_mesh(self, _obj, frame, object_mesh):
+        return frame.tet_mesh(object_mesh)
 
     def group(self, obj, name, role):
         return _group_members(obj, name, role)
@@ -232,6 +245,12 @@ class CachedReads(Reads):
 
     def bind(self, obj):
         return self._once(("bind", obj.as_pointer()), lambda: super(CachedReads, self).bind(obj))
+
+    def solve_mesh(self, obj, frame, object_mesh):
+        """One tet mesh for all the frames whose solve frame is the same (an object that does
+        not turn or scale): building it is a pass over the tets, and a bake keeps it per frame."""
+        return self._once(("mesh", obj.as_pointer(), frame.linear.tobytes()),
+                          lambda: super(CachedReads, self).solve_mesh(obj, frame, object_mesh))
 
     def group(self, obj, name, role):
         return self._once(("group", obj.as_pointer(), name),
@@ -361,18 +380,42 @@ def _warm_start(problem_mesh, frame, names, start):
                             [reached.get(name) for name in names])
 
 
-def gather(obj, start=None, reads=None):
-    """The api.Deformation of obj's current settings, in the solve frame (helpers.SolveFrame,
-    kept as problem.solve_frame), with every problem as a UserError. start: the DeformResult
-    of an earlier solve of the same bind (the previous frame of a bake, say) to warm-start from;
-    its handles go on from where they were. reads: a CachedReads shared by a sequence of calls
-    (default: read everything now)."""
+class SolveInputs:
+    """What gather() read from Blender for one solve of an object: the tet mesh in the solve
+    frame, the handle names and the api.Deformation's other arguments. problem() builds the
+    Deformation from any start, and touches no bpy data: a bake reads every frame's inputs
+    first and builds and solves the frames on a worker thread."""
+
+    def __init__(self, mesh, frame, names, arguments, example_labels):
+        self.mesh, self.frame, self.names = mesh, frame, names
+        self.arguments, self.example_labels = arguments, example_labels
+
+    def problem(self, start=None):
+        """The api.Deformation, warm-started from start (the DeformResult of an earlier solve
+        of the same bind: its handles go on from where they were), or from rest."""
+        positions, from_transforms = (None, None) if start is None else \
+            _warm_start(self.mesh, self.frame, self.names, start)
+        try:
+            problem = api.Deformation(self.mesh, start=positions, handle_names=self.names,
+                                      from_transforms=from_transforms, **self.arguments)
+        except ValueError as error:
+            message = str(error)
+            raise UserError(message[:1].upper() + message[1:]) from None
+        problem.solve_frame = self.frame
+        problem.example_labels = self.example_labels
+        return problem
+
+
+def gather_inputs(obj, reads=None):
+    """The SolveInputs of obj's current settings at the current frame, with every problem as a
+    UserError. reads: a CachedReads shared by a sequence of calls (default: read everything
+    now)."""
     settings = obj.tetdeform
     reads = reads or Reads()
     _check_result_key(obj)
     object_mesh, embedding, rest = reads.bind(obj)
     frame = _solve_frame(obj)
-    mesh = frame.tet_mesh(object_mesh)
+    mesh = reads.solve_mesh(obj, frame, object_mesh)
     anchors = None
     if settings.anchor_group:
         members, weights = reads.group(obj, settings.anchor_group, "anchor")
@@ -391,29 +434,26 @@ def gather(obj, start=None, reads=None):
     if settings.volume_stiffness > 0 and settings.metric not in ('LSD', 'IMR'):
         raise UserError(f"Volume Stiffness works with LSD and IMR: set it to 0 for "
                         f"{settings.metric}")
-    positions, from_transforms = (None, None) if start is None else \
-        _warm_start(mesh, frame, names, start)
     from . import learning  # it builds on this module
     examples, example_rest, example_labels = learning.examples(obj, mesh, embedding, frame,
                                                                settings.metric.lower())
-    try:
-        problem = api.Deformation(mesh, anchors, groups or None, targets or None,
-                                  settings.metric.lower(), embedding=embedding, start=positions,
-                                  handle_names=names, from_transforms=from_transforms,
-                                  volume_stiffness=settings.volume_stiffness,
-                                  tet_scale=tet_scale, examples=examples,
-                                  example_rest=example_rest,
-                                  include_rest=obj.tetdeform_learning.include_rest,
-                                  mode=settings.solver_mode,
-                                  max_iterations=settings.max_iterations,
-                                  gradient_tolerance=settings.gradient_tolerance,
-                                  time_limit_seconds=settings.time_limit)
-    except ValueError as error:
-        message = str(error)
-        raise UserError(message[:1].upper() + message[1:]) from None
-    problem.solve_frame = frame
-    problem.example_labels = example_labels
-    return problem
+    arguments = dict(anchors=anchors, handles=groups or None, targets=targets or None,
+                     metric=settings.metric.lower(), embedding=embedding,
+                     volume_stiffness=settings.volume_stiffness, tet_scale=tet_scale,
+                     examples=examples, example_rest=example_rest,
+                     include_rest=obj.tetdeform_learning.include_rest,
+                     mode=settings.solver_mode, max_iterations=settings.max_iterations,
+                     gradient_tolerance=settings.gradient_tolerance,
+                     time_limit_seconds=settings.time_limit)
+    return SolveInputs(mesh, frame, names, arguments, example_labels)
+
+
+def gather(obj, start=None, reads=None):
+    """The api.Deformation of obj's current settings, in the solve frame (helpers.SolveFrame,
+    kept as problem.solve_frame), with every problem as a UserError. start: the DeformResult
+    of an earlier solve of the same bind (the previous frame of a bake, say) to warm-start from;
+    its handles go on from where they were. reads: as for gather_inputs."""
+    return gather_inputs(obj, reads).problem(start)
 
 
 # --- applying a result ----------------------------------------------------------------------
@@ -499,8 +539,9 @@ def apply_result(obj, problem, result):
 
 
 class SolveJob:
-    """A Deformation solved on a worker thread. Nothing of bpy is touched there: the problem is
-    gathered before and the result applied after, on Blender's main thread."""
+    """A Deformation (or anything with its solve(progress, cancel), such as a bake's frames)
+    solved on a worker thread. Nothing of bpy is touched there: the problem is gathered before
+    and the result applied after, on Blender's main thread."""
 
     def __init__(self, problem):
         self.problem = problem

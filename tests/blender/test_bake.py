@@ -2,7 +2,9 @@
 point cache played by a Mesh Cache modifier. At every frame the evaluated mesh is the frame's
 solve (each from the frame before, 0 inverted tets); rebaking replaces the bake and leaves the
 user's keys and the mesh alone; a frame that cannot be reached stops the bake and keeps the
-frames before it; the bake survives saving and reloading; Suzanne in a voxel cage bakes too."""
+frames before it; the bake survives saving and reloading; Suzanne in a voxel cage bakes too.
+Two bars selected bake in one press, each with its own settings, frame for frame as each baked
+alone; a set-up error on one refuses both, a frame one cannot reach stops that one only."""
 import os
 import sys
 import tempfile
@@ -226,6 +228,87 @@ def suzanne_in_a_cage():
     check_playback(suzanne, reference, "cage bind", frames)
 
 
+def baked_keys(obj, prefix=bake.DEFAULT_PREFIX):
+    """{key name: (#V, 3) positions} of obj's baked frame keys."""
+    return {name: positions(obj, name) for name in animation_io.owned_keys(obj, prefix)}
+
+
+def select(objects):
+    """Selects objects, the first active."""
+    scene.activate(objects[0])
+    for obj in objects[1:]:
+        obj.select_set(True)
+
+
+def two_bars():
+    """Two bound bars bending differently, the second with its own prefix and range (3..18),
+    and a plane (selected too, not a TetDeform object: not baked)."""
+    scene.clear_scene()
+    first = animated_bar()
+    second, empty = scene.bar_scene(location=(3.0, 0.0, 0.0), degrees=0)
+    scene.key_bend(second, empty, FRAMES, degrees=-60)
+    settings = second.tetdeform_bake
+    settings.key_prefix, settings.use_scene_range = "Second", False
+    settings.frame_start, settings.frame_end = 3, 18
+    bpy.ops.mesh.primitive_plane_add(location=(0.0, 4.0, 0.0))
+    for obj in (first, second):
+        obj.tetdeform_bake.output = 'KEYS'
+    return first, second, bpy.context.active_object
+
+
+def several_objects():
+    print("bake: two bars selected bake in one press, each as it would alone")
+    first, second, plane = two_bars()
+    alone = {}
+    for obj in (first, second):
+        select([obj])
+        bpy.ops.object.tetdeform_bake()
+        alone[obj.name] = baked_keys(obj, obj.tetdeform_bake.key_prefix)
+        bpy.ops.object.tetdeform_bake_clear()
+    check(len(alone[first.name]) == 24 and len(alone[second.name]) == 16,
+          "baked alone: 24 frames of the first, frames 3..18 of the second")
+    bpy.context.scene.frame_set(7)
+    select([second, first, plane])
+    bpy.ops.object.tetdeform_bake()
+    for obj in (first, second):
+        together = baked_keys(obj, obj.tetdeform_bake.key_prefix)
+        check(together.keys() == alone[obj.name].keys(), f"'{obj.name}': the same frame keys")
+        worst = max(np.abs(together[name] - alone[obj.name][name]).max() for name in together)
+        check(worst <= 1e-6, f"'{obj.name}': each frame as baked alone (worst {worst:.1e})")
+        stats = obj.tetdeform_bake
+        check(stats.stat_inverted == 0 and stats.stat_min_det > 0,
+              f"'{obj.name}': 0 inverted tets, min det J {stats.stat_min_det:.3f}")
+    check(plane.data.shape_keys is None, "the selected plane (no bind, no handles) is left alone")
+    check(bpy.context.scene.frame_current == 7, "the current frame is back where it was")
+
+    print("bake: a set-up error on one of them refuses the bake, nothing changes")
+    kept = {obj.name: baked_keys(obj, obj.tetdeform_bake.key_prefix) for obj in (first, second)}
+    control = first.tetdeform.handles[0].control
+    first.tetdeform.handles[0].control = None
+    select([second, first])
+    expect_error(bpy.ops.object.tetdeform_bake, "'Bar': Handle 'Top' has no control object")
+    for obj in (first, second):
+        now = baked_keys(obj, obj.tetdeform_bake.key_prefix)
+        check(now.keys() == kept[obj.name].keys()
+              and all(np.array_equal(now[k], kept[obj.name][k]) for k in now),
+              f"'{obj.name}': its bake is as it was")
+    first.tetdeform.handles[0].control = control
+
+    print("bake: a frame one of them cannot reach stops that one, the other is baked")
+    bpy.context.scene.frame_set(8)
+    control.location.z -= 8.0  # a jump through the anchored bottom at frame 8
+    control.keyframe_insert("location", frame=8)
+    first.tetdeform.max_iterations = 1
+    bpy.ops.object.tetdeform_bake_clear()
+    select([second, first])
+    expect_error(bpy.ops.object.tetdeform_bake, "'Bar': Frame 8 was not reached")
+    check(len(baked_keys(first)) == 7, "the first kept frames 1..7")
+    together = baked_keys(second, "Second")
+    check(together.keys() == alone[second.name].keys() and all(
+        np.abs(together[k] - alone[second.name][k]).max() <= 1e-6 for k in together),
+        "the second was baked whole, as alone")
+
+
 bar = animated_bar()
 rest = positions(bar)
 reference = reference_frames(bar)
@@ -237,4 +320,5 @@ cancelled(bar)
 unreachable_frame(bar)
 errors(bar)
 suzanne_in_a_cage()
+several_objects()
 print("test_bake: all passed")

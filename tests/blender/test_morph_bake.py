@@ -30,12 +30,16 @@ TMP = tempfile.mkdtemp(prefix="tetdeform_morph_bake_")
 TOLERANCE = 1e-5
 
 
-def morphed_bar():
+def morphed_bar(location=None):
     """The bar (3 x 3 x 18 cubes, 1 x 1 x 6) with a 120 degree twist key, bound as a mesh, its
-    bottom anchored in the morph."""
-    scene.clear_scene()
+    bottom anchored in the morph; in a new scene, or added at location."""
+    if location is None:
+        scene.clear_scene()
     bpy.ops.mesh.tetdeform_bar_add(cells=(3, 3, 18), size=(1.0, 1.0, 6.0))
     bar = bpy.context.active_object
+    if location is not None:
+        bar.location = location
+        bpy.context.view_layer.update()
     scene.vertex_group(bar, "Bottom", lambda co: co.z < 1e-4)
     scene.bind(bar, 'TETRAHEDRALIZE', quality=2.0, max_volume=0.002)
     twist = scene.simple_deform_key(bar, 'TWIST', TWIST_DEGREES)
@@ -367,8 +371,33 @@ def suzanne_in_a_cage():
         check(error < 1e-5, f"frame {frame} is {what} ({error:.1e})")
 
 
+def several_objects():
+    print("morph bake: two morphed bars selected bake in one press, each as it would alone")
+    bars = [morphed_bar()[0], morphed_bar(location=(3.0, 0.0, 0.0))[0]]
+    alone = []
+    for bar in bars:
+        scene.activate(bar)
+        bpy.ops.object.tetdeform_morph()
+        key_slider(bar)
+        bar.tetdeform_morph_bake.output = 'KEYS'
+        bpy.ops.object.tetdeform_morph_bake()
+        alone.append({name: positions(bar, name) for name in animation_io.owned_keys(bar, PREFIX)})
+        bpy.ops.object.tetdeform_morph_bake_clear()
+    scene.activate(bars[1])
+    bars[0].select_set(True)
+    bpy.ops.object.tetdeform_morph_bake()
+    for bar, keys in zip(bars, alone):
+        names = animation_io.owned_keys(bar, PREFIX)
+        worst = max(np.abs(positions(bar, name) - keys[name]).max() for name in names)
+        settings = bar.tetdeform_morph_bake
+        check(names == list(keys) and worst <= 1e-6 and settings.stat_inverted == 0,
+              f"'{bar.name}': {len(names)} frames as baked alone (worst {worst:.1e}), 0 inverted "
+              f"tets (min det J {settings.stat_min_det:.3f})")
+
+
 not_morphed()
 suzanne_in_a_cage()
+several_objects()
 bar, twist = morphed_bar()
 bpy.ops.object.tetdeform_morph()
 values = key_slider(bar)

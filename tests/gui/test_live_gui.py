@@ -2,16 +2,18 @@
 would: Ctrl+Alt+L starts Live, G and mouse moves drag the handle Empty (the key must follow
 during the drag), R turns it, Esc leaves Live (one finished operator, the settled shape equal to
 a fresh solve); the Solve operator runs modally and Esc cancels it with the mesh unchanged;
-Bake Morph runs modally, counting the frames in the status bar, and Esc cancels it. Writes the README screenshots into the folder given by --shots.
+Bake Morph runs modally, counting the frames in the status bar, and Esc cancels it; Bake Handles
+on two selected bars says frame N of M and the time left, is one undo step, and bakes what the
+synchronous bake does. Writes the README screenshots into the folder given by --shots.
 
 Run by tests/gui/run.sh:  xvfb-run ... blender --factory-startup --enable-event-simulate
     --python tests/gui/test_live_gui.py -- --repo R [--shots DIR]
 """
 import argparse
 import os
+import re
 import sys
 import time
-import traceback
 
 import bpy
 import numpy as np
@@ -22,40 +24,21 @@ _parser.add_argument("--repo", required=True)
 _parser.add_argument("--shots", default="")
 OPTIONS = _parser.parse_known_args(_ARGS)[0]
 sys.path.insert(0, os.path.join(OPTIONS.repo, "tests", "blender"))
-import support  # noqa: E402  (enables the add-on)
+import support  # noqa: E402  (enables the add-on; scripts/ on the path)
 from support import check, positions, scene  # noqa: E402
+import window_driver  # noqa: E402
+from window_driver import override, press, view3d, window  # noqa: E402
 
 addon = support.addon
 live = addon.live
-
-
-def window():
-    return bpy.context.window_manager.windows[0]
-
-
-def view3d():
-    """(area, window region) of the largest 3D viewport."""
-    areas = [a for a in window().screen.areas if a.type == 'VIEW_3D']
-    area = max(areas, key=lambda a: a.width * a.height)
-    return area, next(r for r in area.regions if r.type == 'WINDOW')
 
 
 def centre(region, dx=0, dy=0):
     return region.x + region.width // 2 + dx, region.y + region.height // 2 + dy
 
 
-def press(key, x, y, **modifiers):
-    for value in ('PRESS', 'RELEASE'):
-        window().event_simulate(type=key, value=value, x=x, y=y, **modifiers)
-
-
 def move(x, y):
     window().event_simulate(type='MOUSEMOVE', value='NOTHING', x=x, y=y)
-
-
-def override():
-    area, region = view3d()
-    return bpy.context.temp_override(window=window(), area=area, region=region)
 
 
 def screenshot(name):
@@ -100,7 +83,7 @@ def show_tetdeform_tab():
     raise AssertionError("the TetDeform tab did not show in the sidebar")
 
 
-def wait_until(condition, what, timeout=20.0):
+def wait_until(condition, what, timeout=60.0):
     start = time.monotonic()
     while not condition():
         if time.monotonic() - start > timeout:
@@ -184,19 +167,27 @@ def steps():
     print("gui: playback of the keyed Empty (Space) drives Live too")
     scene.key_bend(bar, empty, [1, 40], degrees=60.0)
     bpy.context.scene.frame_set(1)
-    yield from wait_until(lambda: live_session().settled, "Live to settle at frame 1")
+
+    def on_the_empty():
+        members, expected = support.expected_handle_positions(bar, 0, rest)
+        return (live_session().settled
+                and np.abs(positions(bar, "TetDeform")[members] - expected).max() < 1e-4)
+    # settled alone may still be the pose before the frame change, which Live has not seen yet
+    yield from wait_until(on_the_empty, "Live to settle on the Empty at frame 1")
     at_rest = positions(bar, "TetDeform").copy()
     press('SPACE', x, y)
-    yield from wait_until(lambda: bpy.context.scene.frame_current >= 20, "playback to frame 20")
-    during = positions(bar, "TetDeform").copy()
-    check(np.abs(during[top] - at_rest[top]).max() > 0.1,
+    # Each frame played is a viewport redraw and a Live update on the main thread, over a second
+    # with Xvfb's software GL on a loaded machine (playback plays every frame): wait for the key
+    # to follow the frames however slowly they come, not for a frame number.
+    yield from wait_until(lambda: np.abs(positions(bar, "TetDeform")[top]
+                                         - at_rest[top]).max() > 0.1,
+                          "the key to follow the playback", 180.0)
+    check(bpy.context.scene.frame_current > 1,
           f"the key moved with the playback (frame {bpy.context.scene.frame_current})")
     press('SPACE', x, y)
     yield from wait_until(lambda: not bpy.context.screen.is_animation_playing, "playback to stop")
-    yield from wait_until(lambda: live_session().settled, "Live to settle after playback")
-    members, expected = support.expected_handle_positions(bar, 0, rest)
-    check(np.abs(positions(bar, "TetDeform")[members] - expected).max() < 1e-4,
-          f"settled on the Empty's pose at frame {bpy.context.scene.frame_current}")
+    yield from wait_until(on_the_empty, "Live to settle on the Empty after playback")
+    print(f"  ok, settled on the Empty's pose at frame {bpy.context.scene.frame_current}")
 
     print("gui: Esc leaves Live; the result stays, one finished operator")
     press('ESC', x, y)
@@ -238,6 +229,7 @@ def steps():
     last = bpy.context.window_manager.operators[-1].bl_idname
     check(last != "OBJECT_OT_tetdeform_solve", f"Solve did not finish (last operator {last})")
     yield from bake_morph(bar, x, y)
+    yield from bake_handles()
     print("test_live_gui: all passed")
 
 
@@ -290,20 +282,69 @@ def bake_morph(bar, x, y):
           f"{time.monotonic() - started:.2f} s")
 
 
-def _runner():
-    generator = steps()
+def bake_handles():
+    """Bake Handles pressed with two bars selected: Esc cancels it with nothing changed; pressed
+    again, the status bar and the panel say frame N of M and the time left; one undo step takes
+    both bakes back; the synchronous bake (what blender -b runs) then bakes the same frames."""
+    print("gui: Bake Handles on two selected bars: Esc, frame N of M and the time left, one undo")
+    scene.clear_scene()
+    for location, degrees in (((0.0, 0.0, 0.0), 60.0), ((3.0, 0.0, 0.0), -60.0)):
+        bar, empty = scene.bar_scene(location=location, degrees=0.0)
+        scene.key_bend(bar, empty, list(range(1, 41)), degrees=degrees)
+        bar.tetdeform_bake.output = 'KEYS'
+    names = ["Bar", "Bar.001"]
+    bpy.context.scene.frame_start, bpy.context.scene.frame_end = 1, 40
+    bpy.context.scene.frame_set(5)
+    scene.activate(bpy.data.objects[names[0]])
+    bpy.data.objects[names[1]].select_set(True)
+    with override():
+        bpy.ops.ed.undo_push(message="Before the bake")
+    with override():
+        bpy.ops.object.tetdeform_bake('INVOKE_DEFAULT')
+    yield from wait_until(lambda: addon.animation_io.RUNNING, "the bake to start")
+    x, y = centre(view3d()[1])
+    press('ESC', x, y)
+    yield 0.5
+    prefix = addon.bake.DEFAULT_PREFIX
+    check(not addon.animation_io.RUNNING and not any(
+        addon.animation_io.owned_keys(bpy.data.objects[name], prefix) for name in names)
+        and bpy.context.scene.frame_current == 5, "Esc cancels it: nothing written, frame 5")
+    statuses = []
 
-    def tick():
-        try:
-            return next(generator)
-        except StopIteration:
-            sys.stdout.flush()
-            os._exit(0)
-        except BaseException:
-            traceback.print_exc()
-            sys.stdout.flush()
-            os._exit(1)
-    return tick
+    def finished():
+        text = addon.animation_io.running_status(bpy.data.objects[names[1]],
+                                                 "object.tetdeform_bake")
+        if text is not None and text not in statuses:
+            statuses.append(text)
+        return bpy.data.objects[names[1]].tetdeform_bake.has_stats
+
+    with override():
+        result = bpy.ops.object.tetdeform_bake('INVOKE_DEFAULT')
+    check(result == {'RUNNING_MODAL'}, "Bake Handles runs modally")
+    yield from wait_until(finished, "Bake Handles to finish", 300.0)
+    pattern = r"frame \d+ of 80 \('Bar(\.001)?', object [12] of 2\)(, about \d+ (s|min) left)?"
+    check(statuses and statuses[0].startswith("frame 1 of 80")
+          and all(re.fullmatch(pattern, text) for text in statuses)
+          and any(text.endswith("left") for text in statuses),
+          f"the status said '{statuses[0]}' ... '{statuses[-1]}' ({len(statuses)} in all)")
+    pressed = {name: {key: positions(bpy.data.objects[name], key) for key in
+                      addon.animation_io.owned_keys(bpy.data.objects[name], prefix)}
+               for name in names}
+    check(all(len(keys) == 40 for keys in pressed.values()), "both bars baked 40 frames")
+    check(bpy.context.scene.frame_current == 5, "the frame is back at 5")
+    with override():
+        bpy.ops.ed.undo()
+    yield 0.5
+    check(not any(addon.animation_io.owned_keys(bpy.data.objects[name], prefix)
+                  for name in names), "one undo takes both bakes back")
+    bpy.ops.object.tetdeform_bake()
+    for name in names:
+        obj = bpy.data.objects[name]
+        worst = max(np.abs(positions(obj, key) - points).max()
+                    for key, points in pressed[name].items())
+        check(worst <= 1e-6 and obj.tetdeform_bake.stat_inverted == 0,
+              f"'{name}': the synchronous bake equals the pressed one (worst {worst:.1e}), "
+              "0 inverted tets")
 
 
-bpy.app.timers.register(_runner(), first_interval=1.0)
+window_driver.run(steps())
