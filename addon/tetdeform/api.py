@@ -56,7 +56,8 @@ __all__ = ["TetMesh", "Embedding", "Deformation", "DeformResult", "CancelToken",
            "DEFAULT_VOLUME_STIFFNESS", "tetrahedralize", "cage", "embed", "deform", "metrics",
            "check_surface", "bar", "boundary_faces", "vertex_distortion", "region_scale",
            "CompatibleState", "MorphResult", "compatible_state", "fit_cage", "interpolate",
-           "morph_sequence", "deformation_gradients", "transfer", "meshik", "Session"]
+           "morph_sequence", "deformation_gradients", "transfer", "rigid_fit", "meshik",
+           "Session"]
 
 METRICS = tuple(_native.metric_names())  # "lsd", "imr", "arap", "stretch"
 # The volume_stiffness to offer when volume matters: the bar's +-37.5% stretch keeps its volume
@@ -231,7 +232,9 @@ class TetMesh:
 
 
 def check_surface(V, F, check_self_intersections=True):
-    """The native surface report: .ok, .closed_manifold, .message, and a count per problem."""
+    """The native surface report: .ok, .closed_manifold, .message, a count per problem, and
+    .intersecting_faces (#pairs, 2): the self-intersecting pairs of face indices (the exact test:
+    it does not depend on the surface's scale)."""
     V, F = _surface(V, F)
     return _native.check_surface(V, F, 0.0, bool(check_self_intersections))
 
@@ -975,11 +978,12 @@ def compatible_state(mesh, surface_targets, metric="lsd", **options):
     stops when it stagnates. options: solver options (max_iterations, ...) and the untangler's
     caps max_outer (eps updates) and max_inner (L-BFGS iterations per eps).
 
-    Raises ValueError naming the tets and vertices that stay inverted when no flip-free interior
-    is found: tets with all four vertices on the surface that the target inverts (no interior
-    vertex can fix them: the mesh needs interior vertices there; the error's held_tets lists
-    them), or a target with no fill (e.g. a surface intersecting itself), saying why the
-    untangler stopped."""
+    Raises ValueError when no flip-free interior is found, saying what was found: a target
+    surface inside out (mirrored: it encloses a negative volume; refused before untangling),
+    tets with all four vertices on the surface that the target inverts (no interior vertex can
+    fix them: the mesh needs interior vertices there; the error's held_tets lists them), or that
+    the untangler stopped and why; and where the target surface intersects itself, if it does.
+    The error's target_problem is "inside out", "self-intersecting" or "none"."""
     if not isinstance(mesh, TetMesh):
         raise ValueError(f"mesh must be a TetMesh, got {type(mesh).__name__}")
     n = mesh.num_surface_vertices
@@ -994,6 +998,7 @@ def compatible_state(mesh, surface_targets, metric="lsd", **options):
     if not r["ok"]:
         error = ValueError(f"compatible_state: {r['message']}")
         error.held_tets = np.asarray(r["held_inverted"], dtype=np.int32)
+        error.target_problem = r["target_problem"]
         raise error
     q = metrics(mesh, r["positions"], metric)
     stats = {"status": r["status"], "iterations": r["iterations"], "seconds": r["seconds"],
@@ -1122,12 +1127,13 @@ def _edge_matrices(X, tets):
 
 
 def _overlap_gradients(source, source_deformed, target, G):
-    """(per-target-tet gradients, how many target tets reach outside the source): the target's
-    rest vertices follow the source's deformation through their embedding in the source's rest
-    tets, and each target tet takes the gradient of that map over the whole tet. (Sampling G at
-    target centroids instead lost 16 of 90 degrees of a bend on a differently tetrahedralized
-    bar: a point sample misses how the source's strain varies across the target tet.) Where the
-    extrapolated map flattens or inverts a tet, the source tet nearest its centroid gives G."""
+    """(per-target-tet gradients, the target's rest vertices moved (#V, 3), how many target tets
+    reach outside the source): the target's rest vertices follow the source's deformation
+    through their embedding in the source's rest tets, and each target tet takes the gradient of
+    that map over the whole tet. (Sampling G at target centroids instead lost 16 of 90 degrees
+    of a bend on a differently tetrahedralized bar: a point sample misses how the source's strain
+    varies across the target tet.) Where the extrapolated map flattens or inverts a tet, the
+    source tet nearest its centroid gives G."""
     placed = embed(source, target.vertices)
     moved = placed.apply(source_deformed)
     A = _edge_matrices(target.vertices, target.tets)
@@ -1138,7 +1144,7 @@ def _overlap_gradients(source, source_deformed, target, G):
     if bad.any():
         centroids = target.vertices[target.tets[bad]].mean(axis=1)
         H[bad] = G[embed(source, centroids).tet]
-    return np.ascontiguousarray(H), int(reaching_out.sum())
+    return np.ascontiguousarray(H), moved, int(reaching_out.sum())
 
 
 def transfer(source, source_deformed, target, anchors=None, correspondence="compatible",
@@ -1153,8 +1159,10 @@ def transfer(source, source_deformed, target, anchors=None, correspondence="comp
     through their embedding in the source's tets, and each target tet takes the gradient of that
     map (stats["unmatched"] counts the target tets reaching outside the source, where it is
     extrapolated). anchors:
-    target vertices kept at rest; without them the rigid motion is pinned and the result moved
-    rigidly as the source moved as a whole (its volume-weighted best fit). The gradients are
+    target vertices kept at rest; without them the result is moved rigidly onto where the
+    source's deformation carries the target's rest vertices (compatible: each by its source
+    vertex's displacement; overlap: through the embedding), each vertex's misfit relative to
+    how far it is carried, so what the source leaves in place stays in place. The gradients are
     followed from the identity in steps of at most max_step_degrees of rotation. Returns a
     DeformResult (stats as deform's, plus unmatched and steps)."""
     for name, mesh in (("source", source), ("target", target)):
@@ -1163,13 +1171,15 @@ def transfer(source, source_deformed, target, anchors=None, correspondence="comp
     G = deformation_gradients(source, source_deformed)
     unmatched = 0
     if correspondence == "compatible":
-        if source.num_tets != target.num_tets or not np.array_equal(
-                np.sort(source.tets, axis=1), np.sort(target.tets, axis=1)):
+        if source.num_tets != target.num_tets or source.num_vertices != target.num_vertices \
+                or not np.array_equal(np.sort(source.tets, axis=1), np.sort(target.tets, axis=1)):
             raise ValueError("compatible transfer needs the same tets in source and target "
                              f"({source.num_tets} and {target.num_tets} tets): make the target's "
                              "tets with compatible_state, or use correspondence='overlap'")
+        moved = target.vertices + (np.asarray(source_deformed, dtype=np.float64) -
+                                   source.vertices)
     elif correspondence == "overlap":
-        G, unmatched = _overlap_gradients(source, source_deformed, target, G)
+        G, moved, unmatched = _overlap_gradients(source, source_deformed, target, G)
     else:
         raise ValueError(f"unknown correspondence {correspondence!r}: choose compatible or "
                          "overlap")
@@ -1177,14 +1187,7 @@ def transfer(source, source_deformed, target, anchors=None, correspondence="comp
         raise ValueError(f"max_step_degrees must be > 0, got {max_step_degrees!r}")
     idx = np.zeros(0, dtype=np.int32) if anchors is None else \
         _vertex_set(anchors, "anchors", target.num_vertices)
-    if len(idx):
-        reference = target.vertices
-    else:
-        weights = _native.vertex_volumes(source._native)
-        fit = _native.rigid_fit(source.vertices, np.ascontiguousarray(source_deformed,
-                                                                      dtype=np.float64), weights)
-        reference = target.vertices @ fit[:3, :3].T + fit[:3, 3]
-    r = _native.transfer(target._native, np.ascontiguousarray(G), idx, reference,
+    r = _native.transfer(target._native, np.ascontiguousarray(G), idx, moved,
                          _metric(metric), float(max_step_degrees), _solver_options(options),
                          cancel)
     if r["status"] == "invalid_input":
@@ -1198,6 +1201,20 @@ def transfer(source, source_deformed, target, anchors=None, correspondence="comp
     usable = r["status"] in _USABLE
     positions = r["positions"] if usable else target.vertices
     return DeformResult(positions, positions, stats, quality["tet_energy"], r["energy_history"])
+
+
+def rigid_fit(points, reference, weights=None):
+    """The 4x4 rigid motion that best moves points (#P, 3) onto reference (#P, 3) in the least
+    squares sense (Kabsch), point i weighted by weights[i] (#P values > 0; default all 1): how a
+    part of a result was placed, apart from how it changed shape."""
+    P = _points(points, "points")
+    Q = _points(reference, "reference", len(P))
+    w = np.ones(len(P)) if weights is None else np.asarray(weights, dtype=np.float64).ravel()
+    if len(P) == 0:
+        raise ValueError("rigid_fit needs at least one point")
+    if w.shape != (len(P),) or not (np.isfinite(w).all() and (w > 0).all()):
+        raise ValueError(f"weights must be {len(P)} finite values > 0")
+    return _native.rigid_fit(P, Q, w.tolist())
 
 
 # --- the deformation learning baseline: MeshIK (Sumner et al. 2005) ------------------------

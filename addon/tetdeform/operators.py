@@ -431,15 +431,14 @@ def gather_inputs(obj, reads=None):
     if not groups and tet_scale is None:
         raise UserError("No handles: add a handle (a vertex group and a control Empty), choose "
                         "a shape key for Shape Key Handles, or a Scale Region")
-    if settings.volume_stiffness > 0 and settings.metric not in ('LSD', 'IMR'):
-        raise UserError(f"Volume Stiffness works with LSD and IMR: set it to 0 for "
-                        f"{settings.metric}")
+    # The volume term needs a barrier metric; the panel greys it out for ARAP.
+    volume_stiffness = settings.volume_stiffness if settings.metric in ('LSD', 'IMR') else 0.0
     from . import learning  # it builds on this module
     examples, example_rest, example_labels = learning.examples(obj, mesh, embedding, frame,
                                                                settings.metric.lower())
     arguments = dict(anchors=anchors, handles=groups or None, targets=targets or None,
                      metric=settings.metric.lower(), embedding=embedding,
-                     volume_stiffness=settings.volume_stiffness, tet_scale=tet_scale,
+                     volume_stiffness=volume_stiffness, tet_scale=tet_scale,
                      examples=examples, example_rest=example_rest,
                      include_rest=obj.tetdeform_learning.include_rest,
                      mode=settings.solver_mode, max_iterations=settings.max_iterations,
