@@ -145,6 +145,7 @@ def window_steps(options):
     with override():
         bpy.ops.view3d.view_all(center=False)
     load = os.getloadavg()[0]
+    addon = scene.enable_addon()
     operator, settings = bake_operator(obj)
     button, synchronous = [], []
     for _ in range(options.repeats):  # alternating, so that both see the same load
@@ -156,6 +157,8 @@ def window_steps(options):
         if result != {'RUNNING_MODAL'}:
             raise RuntimeError(f"the button bake did not run modally: {result}")
         while not settings.has_stats:
+            if obj.name not in addon.animation_io.RUNNING:  # ended, and wrote no figures
+                raise RuntimeError("the button bake failed: see its report above")
             yield 0.02
         button.append(figures(obj, time.perf_counter() - start))
         yield from quiet_viewport()
@@ -164,7 +167,7 @@ def window_steps(options):
               f"{synchronous[-1]['seconds']:.2f} s")
     with open(options.window) as f:
         reference = json.load(f)
-    kind, tets, vertices = scene.enable_addon().helpers.bind_summary(obj)
+    kind, tets, vertices = addon.helpers.bind_summary(obj)
     row = {"case": "blender_bake_button", "scene": obj["bench_scene"],
            "operator": operator.idname_py(), "frames": button[0]["frames"],
            "tets": tets, "vertices": vertices, "bind": kind.lower(),
