@@ -394,11 +394,12 @@ def several_objects():
     bpy.ops.object.tetdeform_morph_bake()
     for bar, keys in zip(bars, alone):
         names = animation_io.owned_keys(bar, PREFIX)
+        check(names == list(keys), f"'{bar.name}': the {len(keys)} frame keys baked alone")
         worst = max(np.abs(positions(bar, name) - keys[name]).max() for name in names)
         settings = bar.tetdeform_morph_bake
-        check(names == list(keys) and worst <= 1e-6 and settings.stat_inverted == 0,
-              f"'{bar.name}': {len(names)} frames as baked alone (worst {worst:.1e}), 0 inverted "
-              f"tets (min det J {settings.stat_min_det:.3f})")
+        check(worst <= 1e-6 and settings.stat_inverted == 0,
+              f"'{bar.name}': each frame as baked alone (worst {worst:.1e}), 0 inverted tets "
+              f"(min det J {settings.stat_min_det:.3f})")
 
 
 not_morphed()
