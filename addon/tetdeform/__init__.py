@@ -26,10 +26,10 @@ from .api import __all__  # noqa: E402
 
 # The add-on half needs bpy: import it only inside Blender, so plain python3 gets just the API.
 if importlib.util.find_spec("bpy") is not None:
-    from . import (bake, deformation_transfer, learning, live, morph, morph_bake, operators,
-                   properties, ui)
+    from . import (bake, binding, deformation_transfer, learning, live, morph, morph_bake,
+                   operators, properties, ui)
 
-    _modules = (properties, operators, ui, learning, live, bake, morph, morph_bake,
+    _modules = (properties, operators, binding, ui, learning, live, bake, morph, morph_bake,
                 deformation_transfer)
 
     def register():

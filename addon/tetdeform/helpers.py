@@ -110,18 +110,24 @@ def write_heat_map(mesh, distortion):
     mesh.update()
 
 
+def _flat(a, dtype):
+    # ID properties take a flat int32 or float64 buffer as it is: ten times faster than a list
+    # (1.1 s for a 1.1M-tet bind as lists, on Blender's main thread).
+    return np.ascontiguousarray(a, dtype=dtype).ravel()
+
+
 def store_bind(obj, kind, tet_mesh, embedding=None):
     """Saves the tet mesh (object space; and the object's embedding in a cage) on the object."""
     bind = {"kind": kind,
             "vertex_count": len(obj.data.vertices),
             "fingerprint": fingerprint(vertex_positions(obj.data)),
-            "vertices": tet_mesh.vertices.ravel().tolist(),
-            "tets": tet_mesh.tets.ravel().tolist(),
+            "vertices": _flat(tet_mesh.vertices, np.float64),
+            "tets": _flat(tet_mesh.tets, np.int32),
             "num_surface_vertices": tet_mesh.num_surface_vertices}
     if embedding is not None:
-        bind.update({"embed_tet": embedding.tet.tolist(),
-                     "embed_bary": embedding.bary.ravel().tolist(),
-                     "embed_vertices": embedding.vertices.ravel().tolist(),
+        bind.update({"embed_tet": _flat(embedding.tet, np.int32),
+                     "embed_bary": _flat(embedding.bary, np.float64),
+                     "embed_vertices": _flat(embedding.vertices, np.int32),
                      "embed_outside": embedding.outside})
     obj[BIND_KEY] = bind
 

@@ -21,6 +21,16 @@ import numpy as np
 DEFAULT_TIME_LIMIT = 120.0
 EXECUTABLE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "tetdeform_mesher")
 
+
+
+class TimeLimitReached(RuntimeError):
+    """The mesher was stopped at its time limit (the limit in seconds is .limit)."""
+
+    def __init__(self, message, limit):
+        super().__init__(message)
+        self.limit = limit
+
+
 _MAGIC = b"TDMESH1\n"
 _KINDS = {"tetrahedralize": 0, "user_cage": 1}
 _POLL_SECONDS = 0.1  # how often a cancel token is looked at while the mesher runs
@@ -114,11 +124,11 @@ def run(kind, V, F, quality, max_volume, max_relative_volume, weld_tolerance=0.0
                 if cancel is not None and cancel.cancelled:
                     raise RuntimeError(f"{who}: cancelled") from None
                 if waited >= limit:
-                    raise RuntimeError(
+                    raise TimeLimitReached(
                         f"{who}: TetGen did not finish within {limit:g} s (its "
                         "refinement may not end on this surface): lower the quality, raise the "
                         "volume bounds, simplify the surface or use a cage; or allow more "
-                        "time") from None
+                        "time (time_limit)", limit) from None
     finally:
         if child.poll() is None:
             child.kill()

@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Operators: bind, unbind, handle list editing, solve (modal, in a worker thread), add a bar."""
+"""Operators: unbind, handle list editing, solve (modal, in a worker thread), add a bar; the checks
+of a stored bind and the gathering of a solve (Bind itself is binding.py)."""
 import contextlib
 import threading
 
@@ -20,8 +21,6 @@ _TOLERANCE = 1e-6
 _WEIGHT_LEVELS = 1000
 # Anchor vertices are those with at least this weight in the anchor group.
 ANCHOR_WEIGHT = 0.5
-# A cage leaving more than this fraction of the vertices outside is refused at bind.
-_MAX_OUTSIDE = 0.25
 # A result past these is reported as far outside normal distortion (a typo'd control, say).
 VOLUME_RATIO_LIMITS = (0.5, 2.0)
 STRETCH_LIMIT = 2.0
@@ -55,6 +54,11 @@ def _mesh_object(context):
     obj = context.active_object
     if not helpers.is_mesh_object(obj):
         raise UserError("Select a mesh object first")
+    return single_user(obj)
+
+
+def single_user(obj):
+    """obj, refused when its mesh is shared with other objects."""
     if obj.data.users > 1:
         # Linked duplicates (Alt+D) share the mesh and so its shape keys: a result written for
         # one would move the others too.
@@ -80,70 +84,7 @@ def _solve_frame(obj):
         raise UserError(message[:1].upper() + message[1:]) from None
 
 
-# --- bind -----------------------------------------------------------------------------------
-
-def _tetrahedralize_object(obj, settings, V, F):
-    report = api.check_surface(V, F)
-    if not report.ok:
-        raise UserError(f"'{obj.name}' cannot be filled with tets: {report.message}. "
-                        "Bind it with a cage instead: set Bind to Voxel Cage or Cage Object")
-    return api.tetrahedralize(V, F, quality=settings.quality,
-                              max_relative_volume=settings.max_volume)
-
-
-def _user_cage(obj, settings, frame):
-    cage = settings.cage_object
-    if cage is None:
-        raise UserError("Choose the cage object, or set Bind to Voxel Cage")
-    if cage == obj:
-        raise UserError("The cage must be another object than the one it deforms")
-    CV, CF = helpers.surface_in_space_of(obj, cage)
-    _check_finite(cage, CV, f"the cage '{cage.name}'")
-    try:
-        return api.cage(frame.points(CV), CF, kind="user", quality=settings.quality,
-                        max_relative_volume=settings.max_volume)
-    except ValueError as error:
-        raise UserError(f"The cage object '{cage.name}' cannot be used: {error}") from None
-
-
-def _check_outside(obj, embedding):
-    outside, total = embedding.outside, embedding.num_points
-    if outside > _MAX_OUTSIDE * total:
-        raise UserError(f"The cage leaves {outside} of the {total} vertices of '{obj.name}' "
-                        "outside: make the cage enclose the whole mesh (scale it up), or use "
-                        "Voxel Cage")
-
-
-def bind(obj):
-    """Builds the tet mesh (or cage and embedding) of obj and stores it with the object.
-
-    The tets are made in the solve frame (world lengths, so that unapplied scale does not
-    distort their shapes) and stored in object space. Handles keep the rest poses of their
-    controls: binding again does not lose the pose the controls are in."""
-    settings = obj.tetdeform
-    V, F = helpers.object_surface(obj)
-    if len(F) == 0:
-        raise UserError(f"'{obj.name}' has no faces to bind")
-    _check_finite(obj, V, f"'{obj.name}'")
-    frame = _solve_frame(obj)
-    W = frame.points(V)
-    embedding = None
-    if settings.bind_mode == 'TETRAHEDRALIZE':
-        tet_mesh = _tetrahedralize_object(obj, settings, W, F)
-    else:
-        if settings.bind_mode == 'VOXEL_CAGE':
-            tet_mesh = api.cage(W, F, kind="voxel", resolution=settings.cage_resolution)
-        else:
-            tet_mesh = _user_cage(obj, settings, frame)
-        embedding = api.embed(tet_mesh, W)
-        _check_outside(obj, embedding)
-    stored = frame.object_points(tet_mesh.vertices)
-    if embedding is None:  # the surface vertices exactly as they are, not as a round trip
-        stored[:len(V)] = V
-    object_mesh = api.TetMesh(stored, tet_mesh.tets, tet_mesh.num_surface_vertices)
-    helpers.store_bind(obj, settings.bind_mode, object_mesh, embedding)
-    return object_mesh, embedding
-
+# --- the stored bind -------------------------------------------------------------------
 
 def load_current_bind(obj):
     """(TetMesh, Embedding or None, rest (#V, 3)) of the stored bind in object space; a
@@ -485,46 +426,56 @@ def apply_result(obj, problem, result):
     return settings.stat_warning
 
 
-class SolveJob:
-    """A Deformation solved on a worker thread. Nothing of bpy is touched there: the problem is
-    gathered before and the result applied after, on Blender's main thread."""
+class WorkerJob:
+    """work(cancel) run on a worker thread, cancel being an api.CancelToken. Nothing of bpy is
+    touched there: what it needs is read before and its outcome applied after, on Blender's main
+    thread. start, done, cancel and outcome are what animation_io.ModalJobs drives."""
 
-    def __init__(self, problem):
-        self.problem = problem
+    def __init__(self, work, name):
         self.iteration = 0
+        self._work = work
         self._cancel = api.CancelToken()
         self._result = None
         self._error = None
-        self._thread = threading.Thread(target=self._run, name="tetdeform solve", daemon=True)
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
 
     def start(self):
         self._thread.start()
 
     def _run(self):
         try:
-            self._result = self.problem.solve(progress=self._progress, cancel=self._cancel)
+            self._result = self._work(self._cancel)
         except Exception as error:  # handed to the main thread by outcome()
             self._error = error
-
-    def _progress(self, iteration, _energy):
-        self.iteration = iteration
-        return True
 
     @property
     def done(self):
         return not self._thread.is_alive()
 
     def cancel(self):
-        """Stops the solve at its next iteration and waits for the thread."""
+        """Stops the work at its next check of the token and waits for the thread."""
         self._cancel.cancel()
         self._thread.join()
 
     def outcome(self):
-        """The DeformResult, once the thread has ended; raises what the solve raised."""
+        """What work returned, once the thread has ended; raises what it raised."""
         self._thread.join()
         if self._error is not None:
             raise self._error
         return self._result
+
+
+class SolveJob(WorkerJob):
+    """A Deformation solved on a worker thread (its DeformResult is the outcome)."""
+
+    def __init__(self, problem):
+        super().__init__(lambda cancel: problem.solve(progress=self._progress, cancel=cancel),
+                         "tetdeform solve")
+        self.problem = problem
+
+    def _progress(self, iteration, _energy):
+        self.iteration = iteration
+        return True
 
 
 # --- operators ------------------------------------------------------------------------------
@@ -533,41 +484,6 @@ class _MeshOperator:
     @classmethod
     def poll(cls, context):
         return helpers.is_mesh_object(context.active_object)
-
-
-def _moved_controls(obj):
-    """Names of the handle controls that are away from their rest pose."""
-    return [h.control.name for h in obj.tetdeform.handles if h.control is not None
-            and not np.allclose(helpers.control_motion(h), np.eye(4), atol=1e-9)]
-
-
-class OBJECT_OT_tetdeform_bind(_MeshOperator, Operator):
-    """Fill the mesh with tets, or build a cage and embed the mesh in it"""
-    bl_idname = "object.tetdeform_bind"
-    bl_label = "Bind"
-    bl_options = {'REGISTER', 'UNDO'}
-
-    def execute(self, context):
-        try:
-            obj = _mesh_object(context)
-            with object_mode(context):
-                tet_mesh, embedding = bind(obj)
-        except (UserError, ValueError, RuntimeError) as error:
-            self.report({'ERROR'}, str(error))
-            return {'CANCELLED'}
-        outside = embedding.outside if embedding is not None else 0
-        self.report({'INFO'}, f"Bound '{obj.name}': {tet_mesh.num_tets} tets, "
-                              f"{tet_mesh.num_vertices} tet vertices")
-        if outside:
-            self.report({'WARNING'}, f"{outside} of the {embedding.num_points} vertices are "
-                                     "outside the cage and follow it by extrapolation: a larger "
-                                     "cage deforms them better")
-        moved = _moved_controls(obj)
-        if moved:
-            self.report({'INFO'}, f"The handles keep their rest poses: {', '.join(moved)} "
-                                  "stay posed, and Solve deforms to that pose. Rest Pose (in "
-                                  "the handle list) makes a control's current pose its rest")
-        return {'FINISHED'}
 
 
 class OBJECT_OT_tetdeform_unbind(_MeshOperator, Operator):
@@ -786,7 +702,7 @@ def _add_bar_menu(self, _context):
     self.layout.operator(MESH_OT_tetdeform_bar_add.bl_idname, icon='MESH_CUBE')
 
 
-_classes = (OBJECT_OT_tetdeform_bind, OBJECT_OT_tetdeform_unbind, OBJECT_OT_tetdeform_handle_add,
+_classes = (OBJECT_OT_tetdeform_unbind, OBJECT_OT_tetdeform_handle_add,
             OBJECT_OT_tetdeform_handle_remove, OBJECT_OT_tetdeform_handle_rest,
             OBJECT_OT_tetdeform_solve, MESH_OT_tetdeform_bar_add)
 

@@ -6,6 +6,8 @@ from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProp
                        FloatVectorProperty, IntProperty, PointerProperty, StringProperty)
 from bpy.types import PropertyGroup
 
+from . import mesher
+
 _IDENTITY = tuple(tuple(float(row == column) for column in range(4)) for row in range(4))
 
 
@@ -46,6 +48,11 @@ class TetDeformSettings(PropertyGroup):
     cage_object: PointerProperty(
         name="Cage", type=bpy.types.Object, poll=lambda self, ob: ob.type == 'MESH',
         description="Closed mesh enclosing the object, deformed in its place")
+    bind_time_limit: FloatProperty(
+        name="Time Limit", default=mesher.DEFAULT_TIME_LIMIT, min=0.01, soft_min=1.0,
+        unit='TIME_ABSOLUTE',
+        description="Seconds TetGen may take to fill the mesh (or the cage object) with tets "
+                    "before Bind stops it: a refinement that does not end stops there")
     cage_resolution: IntProperty(
         name="Resolution", default=16, min=2, soft_max=64,
         description="Voxels along the longest side of the object")

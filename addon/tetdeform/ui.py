@@ -6,7 +6,7 @@ import textwrap
 import bpy
 from bpy.types import Panel, UIList
 
-from . import helpers, operators
+from . import binding, helpers, operators
 
 _KIND_LABELS = {'TETRAHEDRALIZE': "mesh", 'VOXEL_CAGE': "voxel cage", 'CAGE_OBJECT': "cage object"}
 # Characters per line of a wrapped message at the sidebar's default width.
@@ -79,7 +79,8 @@ class VIEW3D_PT_tetdeform_bind(_Sidebar, Panel):
 
     def draw(self, context):
         layout = self.layout
-        settings = context.active_object.tetdeform
+        obj = context.active_object
+        settings = obj.tetdeform
         _labelled(layout, "Bind", settings, "bind_mode")
         column = layout.column(align=True)
         if settings.bind_mode == 'VOXEL_CAGE':
@@ -90,6 +91,13 @@ class VIEW3D_PT_tetdeform_bind(_Sidebar, Panel):
                 column = layout.column(align=True)
             column.prop(settings, "quality")
             column.prop(settings, "max_volume", text="Max Vol.")
+            column.prop(settings, "bind_time_limit")
+        if settings.bind_mode == 'TETRAHEDRALIZE':
+            cost = binding.MeshBindCost(obj)
+            if cost.dense:  # before the minutes and gigabytes, the cage that avoids them
+                column = layout.column(align=True)
+                _message(column, cost.sentence(), 'INFO')
+                column.prop_enum(settings, "bind_mode", 'VOXEL_CAGE', text="Use Voxel Cage")
         row = layout.row(align=True)
         row.operator("object.tetdeform_bind", icon='MOD_MESHDEFORM')
         row.operator("object.tetdeform_unbind", icon='X')

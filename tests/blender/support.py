@@ -6,6 +6,7 @@ import argparse
 import os
 import sys
 
+import bpy
 import numpy as np
 
 
@@ -75,3 +76,62 @@ def check_solved(obj, rest, volume_tolerance=None):
     if volume_tolerance is not None:
         check(abs(s.stat_volume_ratio - 1) < volume_tolerance,
               f"volume ratio {s.stat_volume_ratio:.5f} within {volume_tolerance:.0%}")
+
+
+# --- the panels, drawn without a window ------------------------------------------------------
+
+def _has_property(data, name):
+    return name in data.bl_rna.properties
+
+
+class CheckingLayout:
+    """Accepts the UILayout calls the panels make and fails on unknown names."""
+
+    def __init__(self, shown):
+        self.shown = shown
+        self.use_property_split = self.use_property_decorate = self.alert = False
+
+    def _child(self, *_args, **_kwargs):
+        return self
+
+    row = column = box = split = grid_flow = _child
+
+    def label(self, text="", **_kwargs):
+        self.shown.append(("label", text))
+
+    def prop(self, data, name, **_kwargs):
+        assert _has_property(data, name), f"no property {name!r} on {data}"
+        self.shown.append(("prop", name))
+
+    def prop_enum(self, data, name, value, **_kwargs):
+        assert _has_property(data, name), f"no property {name!r} on {data}"
+        assert value in data.bl_rna.properties[name].enum_items, f"no item {value!r} of {name!r}"
+        self.shown.append(("prop_enum", f"{name}={value}"))
+
+    def prop_search(self, data, name, search_data, search_name, **_kwargs):
+        assert _has_property(data, name) and _has_property(search_data, search_name), name
+        self.shown.append(("prop_search", name))
+
+    def operator(self, idname, **_kwargs):
+        module, name = idname.split(".")
+        assert hasattr(getattr(bpy.ops, module), name), idname
+        self.shown.append(("operator", idname))
+        return type("OperatorProperties", (), {})()  # the panel may set the operator's options
+
+    def template_list(self, list_type, _list_id, data, name, active_data, active_name, **_kwargs):
+        assert hasattr(bpy.types, list_type), list_type
+        assert _has_property(data, name) and _has_property(active_data, active_name)
+        self.shown.append(("list", name))
+
+
+def draw_all(context):
+    """What the panels of the active object show: (kind, name or text) pairs."""
+    shown = []
+    for panel_class in (addon.ui._classes + addon.bake._classes + addon.morph._classes
+                        + addon.learning._classes + addon.deformation_transfer._classes
+                        + addon.live._classes + addon.morph_bake._classes):
+        if not issubclass(panel_class, bpy.types.Panel) or not panel_class.poll(context):
+            continue
+        panel = type("Drawn", (), {"layout": CheckingLayout(shown)})()
+        panel_class.draw(panel, context)
+    return shown

@@ -1,5 +1,6 @@
 """TetGen runs in the mesher child process: when it aborts or overruns its time inside Blender,
-Blender reports it and lives on, the object stays unbound, and the next Bind works."""
+Blender reports it and lives on, the object stays unbound, and the next Bind works. The time it
+may take is the Bind panel's Time Limit."""
 import os
 import sys
 
@@ -29,19 +30,19 @@ def tetgen_assert():
 
 
 def time_limit_during_bind():
-    print("mesher: Bind stopped at the time limit")
+    print("mesher: Bind stopped at the Time Limit of the Bind panel")
     scene.clear_scene()
-    bpy.ops.mesh.primitive_uv_sphere_add()
+    # ~16k triangles: TetGen needs seconds, 40 times the limit at least.
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=128, ring_count=64)
     obj = bpy.context.active_object
-    default = mesher.DEFAULT_TIME_LIMIT
-    mesher.DEFAULT_TIME_LIMIT = 1e-3  # far less than TetGen needs for the sphere
-    try:
-        expect_error(bind, "did not finish within 0.001 s")
-    finally:
-        mesher.DEFAULT_TIME_LIMIT = default
+    obj.tetdeform.bind_time_limit = 0.05
+    expect_error(bind, "did not finish filling 'Sphere' with tets within 0.05 s: raise Time "
+                       "Limit in the Bind panel")
     check(not support.helpers.is_bound(obj), "the object stays unbound")
+    obj.tetdeform.bind_time_limit = mesher.DEFAULT_TIME_LIMIT
     bind()
-    check(support.helpers.is_bound(obj), "Bind works again afterwards")
+    check(support.helpers.is_bound(obj), "Bind works again with the default Time Limit "
+                                         f"({mesher.DEFAULT_TIME_LIMIT:g} s)")
 
 
 tetgen_assert()

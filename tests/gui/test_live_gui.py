@@ -290,7 +290,9 @@ def bake_morph(bar, x, y):
           f"{time.monotonic() - started:.2f} s")
 
 
-def _runner():
+def runner(steps):
+    """A timer function running the generator steps() (each yield: seconds to wait), which
+    ends Blender: status 0 when it ran through, 1 on an exception."""
     generator = steps()
 
     def tick():
@@ -306,4 +308,5 @@ def _runner():
     return tick
 
 
-bpy.app.timers.register(_runner(), first_interval=1.0)
+if __name__ == "__main__":  # test_bind_gui.py imports the helpers above
+    bpy.app.timers.register(runner(steps), first_interval=1.0)
