@@ -13,6 +13,8 @@ import signal
 import stat
 import struct
 import subprocess
+import threading
+import time
 
 import numpy as np
 
@@ -111,28 +113,40 @@ def run(kind, V, F, quality, max_volume, max_relative_volume, weld_tolerance=0.0
                        preserve_surface)
     child = subprocess.Popen([_executable()], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE)
-    waited, pending = 0.0, request
+    # One communicate() in a thread of its own writes the whole request and reads the reply;
+    # this one waits for it in steps to look at the token. (Called again after a timeout,
+    # communicate() would not go on writing: a request larger than the pipe never arrived.)
+    talk = {}
+
+    def talker():
+        try:
+            talk["reply"] = child.communicate(request)
+        except BaseException as error:  # re-raised below, in the caller's thread
+            talk["error"] = error
+    thread = threading.Thread(target=talker, name="tetdeform mesher pipe", daemon=True)
+    thread.start()
+    deadline = time.monotonic() + limit
     try:
         while True:
-            step = min(_POLL_SECONDS, limit - waited) if cancel is not None else limit
-            try:
-                out, err = child.communicate(pending, timeout=step)
+            left = deadline - time.monotonic()
+            thread.join(min(_POLL_SECONDS, left) if cancel is not None else left)
+            if not thread.is_alive():
                 break
-            except subprocess.TimeoutExpired:
-                pending = None  # communicate() goes on feeding what it has not written yet
-                waited += step
-                if cancel is not None and cancel.cancelled:
-                    raise RuntimeError(f"{who}: cancelled") from None
-                if waited >= limit:
-                    raise TimeLimitReached(
-                        f"{who}: TetGen did not finish within {limit:g} s (its "
-                        "refinement may not end on this surface): lower the quality, raise the "
-                        "volume bounds, simplify the surface or use a cage; or allow more "
-                        "time (time_limit)", limit) from None
+            if cancel is not None and cancel.cancelled:
+                raise RuntimeError(f"{who}: cancelled")
+            if time.monotonic() >= deadline:
+                raise TimeLimitReached(
+                    f"{who}: TetGen did not finish within {limit:g} s (its "
+                    "refinement may not end on this surface): lower the quality, raise the "
+                    "volume bounds, simplify the surface or use a cage; or allow more "
+                    "time (time_limit)", limit)
     finally:
         if child.poll() is None:
-            child.kill()
-            child.communicate()
+            child.kill()  # communicate() then sees the pipes close and returns
+        thread.join()
+    if "error" in talk:
+        raise talk["error"]
+    out, err = talk["reply"]
     if child.returncode < 0:
         raise RuntimeError(_crash_message(who, child.returncode, err))
     if child.returncode != 0 or not out:

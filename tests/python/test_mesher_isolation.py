@@ -11,6 +11,7 @@ import pytest
 import tetdeform as td
 from tetdeform import mesher
 from conftest import cube_surface
+from test_dense_cases import uv_sphere
 from test_meshing import _surface_of
 
 INPUTS = os.path.join(os.path.dirname(__file__), "mesher_inputs")
@@ -82,6 +83,18 @@ def test_a_hang_is_cancelled_from_another_thread():
         td.cage(V, F, kind="user", quality=options["quality"],
                 max_relative_volume=options["max_relative_volume"], time_limit=600, cancel=token)
     assert_still_meshes()
+
+
+def test_a_request_larger_than_the_pipe_reaches_the_mesher_while_a_cancel_is_polled(monkeypatch):
+    # With a cancel token the mesher is waited for in short steps. The request (here 95 kB,
+    # the pipe holds 64 kB) must still be written whole however short the step: Python's
+    # communicate() does not go on writing the input when called again after a timeout, and
+    # the mesher then waited for the rest of it until the time limit (and the limit, counted
+    # in steps, came 11 times later than its 20 s).
+    monkeypatch.setattr(mesher, "_POLL_SECONDS", 1e-4)
+    V, F = uv_sphere(64, 32)
+    mesh = td.tetrahedralize(V, F, time_limit=20, cancel=td.CancelToken())
+    assert mesh.num_surface_vertices == len(V) and mesh.flipped_count == 0
 
 
 def test_a_user_cage_goes_through_the_mesher_too():
