@@ -34,10 +34,12 @@ Eigen::VectorXd restVolumes(const TetMesh& mesh) {
 void bindMesh(py::module_& m) {
   py::class_<TetMesh>(m, "TetMesh",
                       "A validated tet mesh: rest positions (#V, 3) float64, tets (#T, 4) int32.")
-      // The mesh keeps its own arrays, so the one conversion from numpy is moved in.
+      // The mesh keeps its own arrays, so the one conversion from numpy is moved in. Checking
+      // and orienting the tets takes a while for a large mesh (0.25 s at 440k tets): other
+      // threads, Blender's UI among them when Bind builds on a worker, go on meanwhile.
       .def(py::init(
                [](Points rest, Tets tets) { return TetMesh(std::move(rest), std::move(tets)); }),
-           py::arg("rest"), py::arg("tets"))
+           py::arg("rest"), py::arg("tets"), py::call_guard<py::gil_scoped_release>())
       // Read-only views into the mesh, kept alive by it.
       .def_property_readonly("rest", &TetMesh::rest, py::return_value_policy::reference_internal)
       .def_property_readonly("tets", &TetMesh::tets, py::return_value_policy::reference_internal)
