@@ -20,10 +20,11 @@ _KINDS = {'TETRAHEDRALIZE': "mesh", 'VOXEL_CAGE': "voxel cage", 'CAGE_OBJECT': "
 # --- what a bind costs ----------------------------------------------------------------------
 # Fitted to UV spheres of 4k to 400k surface triangles bound as a mesh at Quality 2 with no Max
 # Vol. (scripts/bench_bind.py, bench/results/bind.jsonl; docs/addon.md, "What a bind costs", has
-# the table and how far off the fit is): tets a * triangles**b; the Bind's seconds a * tets**b;
-# the memory a Solve adds, per tet.
-_TETS_FIT = (2.04, 1.026)
-_SECONDS_FIT = (1.0, 1.0)
+# the table and how far off the fit is): tets a * triangles**b (within 1.3%); the Bind's seconds
+# a * tets**b (the quickest of each sphere's runs on the shared 2-core machine, within 33%); the
+# memory a Solve adds, per tet.
+_TETS_FIT = (2.07, 1.025)
+_SECONDS_FIT = (2.0e-5, 1.078)
 _SOLVE_KB_PER_TET = 1.5
 # TetGen's tets at other Qualities, relative to Quality 2 (the same within 1% on 16k and 40k
 # triangles); outside 1.2 to 4 the nearest.
@@ -31,7 +32,7 @@ _QUALITY_FACTORS = ((1.2, 2.12), (1.5, 1.31), (2.0, 1.0), (3.0, 0.74), (4.0, 0.6
 # A Max Vol. v adds about this many tets times the mesh's share of its bounding box over v.
 _VOLUME_TETS = 1.5
 # The default Voxel Cage's bind: seconds, a constant and per surface vertex (the embedding).
-_CAGE_SECONDS = (0.0, 0.0)
+_CAGE_SECONDS = (0.2, 1.7e-6)
 # From this estimate on the panel gives the cost and offers the cage.
 DENSE_TETS = 100_000
 

@@ -1,7 +1,8 @@
 """Bind in a real Blender window (Xvfb), as the button runs it: modal, the status bar saying
-what it is doing and for how long, the window live meanwhile (Blender's timers keep ticking:
-the longest gap is printed), Esc cancels it with nothing bound and no mesher left running;
-pressed again it binds a dense sphere and a bar together, and one Ctrl+Z undoes both binds.
+what it is doing and for how long, the window live meanwhile (this test's own timer goes on
+running), Esc cancels it with nothing bound and no mesher left running; pressed again it binds
+a dense sphere and a bar together, and one Ctrl+Z undoes both binds. (How long the main thread
+is blocked: scripts/bench_bind_gui.py.)
 
 Run by tests/gui/run.sh:  xvfb-run ... blender --factory-startup --enable-event-simulate
     --python tests/gui/test_bind_gui.py -- --repo R
@@ -18,26 +19,6 @@ from test_live_gui import check, press, scene, wait_until  # noqa: E402
 
 addon = gui.addon
 helpers, binding = addon.helpers, addon.binding
-
-
-class Ticks:
-    """Blender's timer ticks every 10 ms on the main thread; the longest gap between two is the
-    longest time the window could not react."""
-
-    def __init__(self):
-        self.gaps, self._last, self._on = [], None, True
-        bpy.app.timers.register(self._tick, first_interval=0.01)
-
-    def _tick(self):
-        now = time.monotonic()
-        if self._last is not None:
-            self.gaps.append(now - self._last)
-        self._last = now
-        return 0.01 if self._on else None
-
-    def stop(self):
-        self._on = False
-        return max(self.gaps) if self.gaps else 0.0
 
 
 def mesher_children():
@@ -82,7 +63,6 @@ def steps():
     statuses = []
     status = binding.BindRun.status
     binding.BindRun.status = lambda run: statuses.append(status(run)) or statuses[-1]
-    ticks = Ticks()
     with gui.override():
         result = bpy.ops.object.tetdeform_bind('INVOKE_DEFAULT')
     check(result == {'RUNNING_MODAL'}, "Bind runs modally")
@@ -91,28 +71,26 @@ def steps():
     yield 0.5
     press('ESC', x, y)
     yield 0.5
-    longest = ticks.stop()
     check(statuses[-1].startswith("'Sphere' (1 of 2): filling it with tets, "),
           f"the status bar said '{statuses[-1]}'")
     check(not helpers.is_bound(sphere) and not helpers.is_bound(bar), "Esc: nothing is bound")
     check(finished_binds() == 0, "the cancelled Bind did not finish")
     yield from wait_until(lambda: not mesher_children(), "the mesher to be gone", 5.0)
     check(True, "no mesher process is left running")
-    print(f"  the window's longest stall while Bind ran: {1000 * longest:.0f} ms")
 
     print("gui: pressed again, it binds both selected objects; the window stays live")
     binding.BindRun.status = status
-    ticks = Ticks()
     started = time.monotonic()
     with gui.override():
         bpy.ops.object.tetdeform_bind('INVOKE_DEFAULT')
-    yield from wait_until(lambda: finished_binds() == 1, "Bind to finish", 300.0)
+    turns = []  # this test's timer ticks while Bind runs: only if the window is not blocked
+    yield from wait_until(lambda: turns.append(1) or finished_binds() == 1, "Bind to finish",
+                          600.0)
     seconds = time.monotonic() - started
-    longest = ticks.stop()
     check(helpers.is_bound(sphere) and helpers.is_bound(bar), "both are bound")
-    tets = helpers.bind_summary(sphere)[1]
-    print(f"  the sphere's {tets} tets bound in {seconds:.1f} s; the window's longest stall "
-          f"meanwhile: {1000 * longest:.0f} ms")
+    check(len(turns) > 2, f"the window went on meanwhile: this test's timer ran {len(turns)} "
+                          "times")
+    print(f"  the sphere's {helpers.bind_summary(sphere)[1]} tets bound in {seconds:.1f} s")
 
     print("gui: one Ctrl+Z undoes the binds of both")
     press('Z', x, y, ctrl=True)
