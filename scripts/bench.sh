@@ -7,6 +7,7 @@
 #   scripts/bench.sh sphere     only the dense UV sphere edits (issue 11, item 15)
 #   scripts/bench.sh cage       only the voxel-cage edits with many handle points (item 16)
 #   scripts/bench.sh live       only the live-editing sweeps in Blender (issue 10)
+#   scripts/bench.sh bind       only what a Mesh bind costs, and how long Bind blocks the window
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -24,23 +25,34 @@ sphere_cases() {
 cage_cases() {
   for points in 20 100 500 6657; do "$core" cage "$points" 5 "$out"; done
 }
-# A script of the add-on in `blender -b`, the repository's add-on linked as a user add-on.
-blender_bench() {
+# A command run with the repository's add-on linked as a user add-on.
+with_addon() {
   local scripts
   scripts="$(mktemp -d)"
   mkdir -p "$scripts/addons"
   ln -s "$PWD/addon/tetdeform" "$scripts/addons/tetdeform"
-  OMP_WAIT_POLICY="${OMP_WAIT_POLICY:-PASSIVE}" BLENDER_USER_SCRIPTS="$scripts" \
-    blender -b --factory-startup --python-exit-code 1 --python "$1" -- "${@:2}"
+  OMP_WAIT_POLICY="${OMP_WAIT_POLICY:-PASSIVE}" BLENDER_USER_SCRIPTS="$scripts" "$@"
   rm -rf "$scripts"
+}
+# A script of the add-on in `blender -b`.
+blender_bench() {
+  with_addon blender -b --factory-startup --python-exit-code 1 --python "$1" -- "${@:2}"
 }
 # Live editing: a 90 degree sweep in 60 updates, a ~5k-tet cage of ~100k vertices (Auto, Cholesky,
 # CG) and a ~20k-tet mesh bind, against solving each step from scratch.
 live_cases() {
   blender_bench scripts/bench_live.py --out bench/results/live.jsonl --repeats 3
 }
+# Mesh binds of UV spheres of 2k to 200k vertices (tets, seconds, memory: the panel's estimate
+# is fitted to them), and the Bind button on the 80k-vertex one in the window under Xvfb.
+bind_cases() {
+  blender_bench scripts/bench_bind.py --out bench/results/bind.jsonl --repeats 1
+  with_addon xvfb-run -a -s "-screen 0 1600x900x24" blender --factory-startup \
+    --enable-event-simulate --python scripts/bench_bind_gui.py -- --out bench/results/bind.jsonl
+}
 case "${1:-}" in
   sphere) sphere_cases; exit 0 ;;
+  bind) bind_cases; exit 0 ;;
   live) live_cases; exit 0 ;;
   cage) cage_cases; exit 0 ;;
 esac

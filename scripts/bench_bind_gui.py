@@ -10,9 +10,11 @@ all (Esc, navigation, redraws), whatever kept it.
 
 (BLENDER_USER_SCRIPTS with addons/tetdeform, as scripts/bench.sh sets it. The simulated Esc
 closes the splash screen, which holds Blender's timers back while it is open, and the first 10 s
-are left alone: the first redraws compile shaders, and turns of the event loop take seconds.) Appends one row:
-the sphere, its tets, the seconds from the press to the stored bind, the longest and the summed
-main-thread calls of the operator, and the longest timer gap.
+are left alone: the first redraws compile shaders, and turns of the event loop take seconds.)
+Appends one row: the sphere, its tets, the seconds from the press to the stored bind, the
+longest and the summed main-thread calls of the operator, the longest timer gap, and the time
+from the operator's last return to the next tick (Blender's own undo step and redraw after a
+finished operator). The --label (before, after) tells runs of two checkouts apart.
 """
 import argparse
 import os
@@ -46,7 +48,7 @@ def steps(args):
     if hasattr(obj.tetdeform, "bind_time_limit"):  # not the mesher's limit: the machine's load
         obj.tetdeform.bind_time_limit = 900.0
     yield 10.0  # the first redraws compile the shaders (software GL: seconds per turn at first)
-    blocks, ticks, ticking, ended = [], [], [True], []
+    blocks, ticks, ticking, ended, returned = [], [], [True], [], []
     operator = bpy.types.OBJECT_OT_tetdeform_bind
     modal = getattr(operator, "modal", None)
     if modal is not None:
@@ -63,6 +65,7 @@ def steps(args):
                 return modal(self, context, event)
             finally:
                 blocks.append(time.perf_counter() - start)
+                returned.append(time.monotonic())
         operator.modal = timed_modal
 
     def tick():
@@ -87,6 +90,7 @@ def steps(args):
     # From the last tick before the press (or the press) to the first after the stored bind.
     during = [t for t in ticks if t <= started][-1:] or [started]
     during += [t for t in ticks if t > started]
+    last = returned[-1] if returned else started + seconds  # Bind's last main-thread call
     row = {"case": "bind_gui_main_thread", "label": args.label, "segments": args.segments,
            "vertices": len(obj.data.vertices), "tets": addon.helpers.bind_summary(obj)[1],
            "seconds": round(seconds, 2), "main_thread_calls": len(blocks),
@@ -94,6 +98,7 @@ def steps(args):
            "blocked_seconds": round(sum(blocks), 2),
            "longest_timer_gap_ms": round(1000 * max(b - a for a, b in zip(during, during[1:])),
                                          1),
+           "after_return_ms": round(1000 * (min(t for t in during if t > last) - last), 1),
            "load_average": round(os.getloadavg()[0], 1)}
     print(row, flush=True)
     scene.append_rows(args.out, [row])
