@@ -9,6 +9,7 @@
 #   scripts/bench.sh live       only the live-editing sweeps in Blender (issue 10)
 #   scripts/bench.sh volume     only the volume-stiffness pulls and bends in Blender (issue 19)
 #   scripts/bench.sh bake       only the bakes pressed in the window against headless (issue 19)
+#   scripts/bench.sh bind       only what a Mesh bind costs, and how long Bind blocks the window
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -65,8 +66,16 @@ live_cases() {
 volume_cases() {
   blender_bench scripts/bench_volume.py --out bench/results/volume.jsonl --repeats 5
 }
+# Mesh binds of UV spheres of 2k to 200k vertices (tets, seconds, memory: the panel's estimate
+# is fitted to them), and the Bind button on the 80k-vertex one in the window under Xvfb.
+bind_cases() {
+  blender_bench scripts/bench_bind.py --out bench/results/bind.jsonl --repeats 1
+  with_addon xvfb-run -a -s "-screen 0 1600x900x24" blender --factory-startup \
+    --enable-event-simulate --python scripts/bench_bind_gui.py -- --out bench/results/bind.jsonl
+}
 case "${1:-}" in
   sphere) sphere_cases; exit 0 ;;
+  bind) bind_cases; exit 0 ;;
   live) live_cases; exit 0 ;;
   volume) volume_cases; exit 0 ;;
   bake) bake_cases; exit 0 ;;

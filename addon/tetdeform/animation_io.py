@@ -499,7 +499,10 @@ class ModalJobs:
         abort()              on Esc or an error: puts back what the run changed meanwhile
         cancel_message       reported on Esc
         status()             optional: where the run is, for the status bar ("frame 3 of 24")
+        tells_time           optional: True when status() says the time itself (no time left
+                             added from progress)
         object_name          optional: the object it runs on, whose panel shows the status
+        object_names         optional: the objects, when it runs on several
 
     With several_objects, the operator runs on every selected mesh object the run class
     applies to (run_class.applies(obj)), the active object first, as one ObjectRuns; the class
@@ -601,8 +604,9 @@ class ModalJobs:
         """Says where the run is in the status bar and its panel (on change only: each call
         redraws the window)."""
         status = self._run.status() if hasattr(self._run, "status") else "running"
-        status += time_left(self._run.progress() / self._run.total,
-                            time.monotonic() - self._started)
+        if not getattr(self._run, "tells_time", False):
+            status += time_left(self._run.progress() / self._run.total,
+                                time.monotonic() - self._started)
         if status == self._status:
             return
         first = self._status is None

@@ -347,4 +347,5 @@ def bake_handles():
               "0 inverted tets")
 
 
-window_driver.run(steps())
+if __name__ == "__main__":  # test_bind_gui.py imports the helpers above
+    window_driver.run(steps())
