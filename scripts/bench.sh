@@ -52,7 +52,7 @@ bake_cases() {
     with_addon blender -b --factory-startup "$dir/$name.blend" --python-exit-code 1 \
       --python "$script" -- --headless "$dir/$name.json"
     with_addon xvfb-run -a -s "-screen 0 1600x900x24" blender --factory-startup \
-      --enable-event-simulate "$dir/$name.blend" --python-exit-code 1 --python "$script" -- \
+      "$dir/$name.blend" --python-exit-code 1 --python "$script" -- \
       --window "$dir/$name.json" --out bench/results/apps.jsonl
   done
   rm -rf "$dir"

@@ -4,7 +4,7 @@ scripts/bench.sh bake (issue 19, item 6):
     blender -b --factory-startup --python scripts/bench_bake_gui.py -- --make F.blend --scene bar
     blender -b --factory-startup F.blend --python scripts/bench_bake_gui.py -- \
         --headless H.json [--repeats 3]
-    xvfb-run -a -s "-screen 0 1600x900x24" blender --factory-startup --enable-event-simulate \
+    xvfb-run -a -s "-screen 0 1600x900x24" blender --factory-startup \
         F.blend --python scripts/bench_bake_gui.py -- --window H.json \
         [--out bench/results/apps.jsonl] [--repeats 3]
 
@@ -18,7 +18,12 @@ window as the button does (invoke: modal, the viewport in view, the sidebar open
 execute() in the same window, alternately, each run once the viewport has finished drawing what
 came before (its anti-aliasing passes), and appends one JSON row of medians with the headless
 ones and the button/headless ratio to --out. The output is the panel's default (Auto: keys for
-the bar and the morph, a point cache for the sphere)."""
+the bar and the morph, a point cache for the sphere).
+
+The window runs without --enable-event-simulate, as an animator's Blender does: with it,
+Blender's main loop never sleeps between events (so that simulated input comes without delay),
+and its core polling X11 was measured taking 2.3 s of CPU during a 2.9 s Bake Morph, from the
+solver. Opened with a .blend, Blender shows no splash screen, so no key press is needed."""
 import argparse
 import json
 import os
@@ -32,7 +37,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import bench_blender  # noqa: E402
 import demo_scene as scene  # noqa: E402
 import window_driver  # noqa: E402
-from window_driver import override, press, view3d, window  # noqa: E402
+from window_driver import override, view3d, window  # noqa: E402
 
 FRAMES = 100
 MORPH_FRAMES = 48
@@ -135,8 +140,6 @@ def quiet_viewport():
 
 def window_steps(options):
     bpy.types.SpaceView3D.draw_handler_add(_record_draw, (), 'WINDOW', 'POST_PIXEL')
-    _area, region = view3d()
-    press('ESC', region.x + 50, region.y + 50)  # closes the splash screen, which takes every event
     yield 0.5
     obj = baked_object()
     scene.activate(obj)
@@ -181,6 +184,7 @@ def window_steps(options):
                 "load": [round(reference["load"], 1), round(load, 1),
                          round(os.getloadavg()[0], 1)],
                 "window": f"{window().width}x{window().height}",
+                "event_simulate": bpy.app.use_event_simulate,
                 "blender": bpy.app.version_string})
     print(json.dumps(row))
     scene.append_rows(options.out, [row])

@@ -378,6 +378,8 @@ RUNNING = {}
 # The status bar and a panel showing it are redrawn at most this often (seconds): each redraw is
 # a redraw of the window, ~0.15 s of CPU under Xvfb's software GL, taken from the solver.
 STATUS_INTERVAL = 1.0
+# How often the modal run looks at its job (seconds).
+POLL_INTERVAL = 0.02
 
 
 def running_status(obj, operator):
@@ -591,7 +593,7 @@ class ModalJobs:
             return self._report_all(self._run.finish())
         wm = context.window_manager
         wm.progress_begin(0, self._run.total)
-        self._timer = wm.event_timer_add(0.02, window=context.window)
+        self._timer = wm.event_timer_add(POLL_INTERVAL, window=context.window)
         wm.modal_handler_add(self)
         self._started = self._shown = time.monotonic()
         self._status = None
