@@ -21,7 +21,9 @@ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPython_EXE
   -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" -DTETDEFORM_BUILD_BENCH=OFF \
   -DTETDEFORM_MODULE_DIR="$PWD/$package" >/dev/null
 cmake --build build-asan --parallel "$(nproc)"
-cp addon/tetdeform/*.py "$package/"
+# The add-on's Python, its api/ package included, beside the sanitized module.
+(cd addon && find tetdeform -name '*.py' -not -path '*/__pycache__/*' -exec cp --parents {} \
+  "$OLDPWD/build-asan/python/" \;)
 
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 export LSAN_OPTIONS="suppressions=$PWD/tests/sanitizers/lsan.supp"

@@ -2,8 +2,8 @@
 """TetDeform: stretch-based tetrahedral mesh manipulation (Song & Liu) for Blender.
 
 As a Blender add-on it adds a "TetDeform" tab to the 3D viewport sidebar. Outside Blender,
-`import tetdeform` gives the plain numpy API of api.py (TetMesh, tetrahedralize, cage, embed,
-deform, metrics) without importing bpy.
+`import tetdeform` gives the plain numpy API of the api package (TetMesh, tetrahedralize, cage,
+embed, deform, metrics) without importing bpy.
 """
 
 bl_info = {

@@ -3,7 +3,7 @@ vertices outright, which is the same constraint as a row per point, only cheaper
 import numpy as np
 
 import tetdeform as td
-from tetdeform import api
+from tetdeform.api.deform import held_cage_vertices
 
 
 def dense_slab(n=40):
@@ -19,7 +19,7 @@ def test_spanning_points_hold_their_tets_and_the_solve_meets_every_point():
     embedding = td.embed(cage, points)
     left = np.flatnonzero(points[:, 0] < 0.2)
     right = np.flatnonzero(points[:, 0] > 0.8)
-    (held_left, rest_left), (held_right, rest_right) = api._held_cage_vertices(
+    (held_left, rest_left), (held_right, rest_right) = held_cage_vertices(
         embedding, [left, right])
     assert len(held_left) > 0 and len(held_right) > 0
     assert len(rest_left) < len(left) and len(rest_right) < len(right)
@@ -43,5 +43,5 @@ def test_flat_points_keep_their_rows():
     cage = td.cage(np.r_[points, [[0, 0, 0], [1, 1, 1]]], kind="box", resolution=3)
     embedding = td.embed(cage, points)
     everything = np.arange(len(points))
-    [(held, others)] = api._held_cage_vertices(embedding, [everything])
+    [(held, others)] = held_cage_vertices(embedding, [everything])
     assert len(held) == 0 and len(others) == len(points)

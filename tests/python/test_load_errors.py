@@ -7,20 +7,20 @@ import sys
 import pytest
 
 import tetdeform as td
-from tetdeform import api
+from tetdeform.api.loader import load_failure
 
 ADDON = os.path.dirname(os.path.dirname(os.path.abspath(td.__file__)))
 
 
 def test_missing_library_is_named():
     error = ImportError("libtet.so.1.5: cannot open shared object file: No such file or directory")
-    message = api._load_failure(error)
+    message = load_failure(error)
     assert "libtet.so.1.5" in message and "lacks" in message
     assert "built for" not in message  # not sent after the wrong problem
 
 
 def test_python_mismatch_names_the_version():
-    message = api._load_failure(ImportError("No module named 'tetdeform._native'"))
+    message = load_failure(ImportError("No module named 'tetdeform._native'"))
     assert f"{sys.version_info.major}.{sys.version_info.minor}" in message
     assert sys.executable not in message
 
