@@ -106,33 +106,34 @@ def sweep_once(bar, empty, live, linear):
             "linear_solver": session.session._last["linear_solver"]}, session
 
 
-def scratch_once(bar, empty, operators, helpers, every):
+def scratch_once(bar, empty, addon, every):
     """Every `every`-th step of the sweep solved from scratch, as Solve would: gather, solve
     from rest, write the key. Returns the per-step seconds."""
     seconds = []
     for k in range(every, STEPS + 1, every):
         _move(bar, empty, DEGREES * k / STEPS)
         start = time.perf_counter()
-        problem = operators.gather(bar)
+        problem = addon.gathering.gather(bar)
         result = problem.solve()
-        helpers.write_shape_key(bar, "Scratch", operators.result_object_points(bar, result))
+        addon.helpers.write_shape_key(bar, "Scratch",
+                                      addon.results.result_object_points(bar, result))
         seconds.append(time.perf_counter() - start)
     return seconds
 
 
 def run_case(name, bar, empty, linear, repeats, addon):
-    live, operators, helpers = addon.live, addon.operators, addon.helpers
+    live, helpers = addon.live, addon.helpers
     _kind, tets, _count = helpers.bind_summary(bar)
     runs = []
     for _ in range(repeats):
         figures, session = sweep_once(bar, empty, live, linear)
         runs.append(figures)
     # The settled shape against a fresh solve of the final pose, in double precision.
-    fresh = operators.gather(bar).solve()
+    fresh = addon.gathering.gather(bar).solve()
     rest = session.problem.mesh.vertices
     difference = float(np.linalg.norm(session.session.points() - fresh.points, axis=1).max()
                        / np.linalg.norm(np.ptp(rest, axis=0)))
-    scratch = 1e3 * np.array(scratch_once(bar, empty, operators, helpers, every=6))
+    scratch = 1e3 * np.array(scratch_once(bar, empty, addon, every=6))
     row = {"case": f"live_{name}", "tets": tets, "vertices": len(bar.data.vertices),
            "steps": STEPS, "degrees": DEGREES,
            "budget_ms": bar.tetdeform_live.budget, "repeats": repeats}

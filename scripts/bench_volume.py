@@ -95,7 +95,7 @@ def main():
         bar, empty = scene.bar_scene(degrees=0.0)
         scene.bind(bar, 'TETRAHEDRALIZE', quality=2.0, max_volume=max_volume)
         rest = empty.matrix_world.copy()
-        tets = addon.operators.load_current_bind(bar)[0].num_tets
+        tets = addon.stored_bind.load_current_bind(bar)[0].num_tets
         for case, matrix in (("pull_25", pull_matrix(bar, rest, PULL)),
                              ("bend_90", scene.bar_bend_matrix(bar, 90.0))):
             empty.matrix_world = matrix

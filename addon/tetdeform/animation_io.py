@@ -10,7 +10,8 @@ import time
 import bpy
 import numpy as np
 
-from . import helpers, operators
+from . import common, helpers
+from .common import UserError
 
 _CONSTANT = 0  # index of 'CONSTANT' in Keyframe.interpolation (foreach_set takes the index)
 PC2_MAGIC = b"POINTCACHE2\0"
@@ -468,14 +469,14 @@ class ObjectRuns:
             since = time.perf_counter()
             try:
                 if number in self._failed:
-                    raise operators.UserError(self._failed[number])
+                    raise UserError(self._failed[number])
                 reports += [(level, f"{name}: {message}") for level, message in run.finish()]
             except self._errors as error:
                 run.abort()
                 failed.append(f"{name}: {error}")
             self._charge_others(number, since)
         if len(failed) == len(self.runs):
-            raise operators.UserError("; ".join(failed))
+            raise UserError("; ".join(failed))
         return reports + [('ERROR', message) for message in failed]
 
     def abort(self):
@@ -489,7 +490,7 @@ class ObjectRuns:
 
 class ModalJobs:
     """Mixin of an operator that runs a run object (run_class): a sequence of worker-thread jobs
-    (operators.SolveJob or anything with start/done/cancel/outcome/iteration) prepared and
+    (results.SolveJob or anything with start/done/cancel/outcome/iteration) prepared and
     applied on Blender's main thread. The run supplies:
 
         next_job()           the next started job, or None when there is nothing left
@@ -513,13 +514,13 @@ class ModalJobs:
     execute() runs it synchronously (scripts, background); invoke() modally with Esc, the status
     bar (and the run's panel) saying where it is and the time left."""
 
-    _errors = (operators.UserError, ValueError, RuntimeError)
+    _errors = (UserError, ValueError, RuntimeError)
 
     run_class = None  # the operator's run: run_class(context, active mesh object)
     several_objects = False
 
     def make_run(self, context):
-        obj = operators._mesh_object(context)
+        obj = common.mesh_object(context)
         if obj.mode != 'OBJECT':  # Edit-mode changes reach the mesh and keys only then
             bpy.ops.object.mode_set(mode='OBJECT')
         if not self.several_objects:
@@ -529,14 +530,14 @@ class ModalJobs:
         runs = []
         for other in objects:
             try:
-                runs.append(self.run_class(context, operators.checked_mesh_object(other)))
-            except operators.UserError as error:
+                runs.append(self.run_class(context, common.checked_mesh_object(other)))
+            except UserError as error:
                 raise self._named(error, other.name, len(objects)) from None
         prepare = getattr(self.run_class, "prepare", None)
         if prepare is not None:
             try:
                 prepare(context, runs)
-            except operators.UserError as error:
+            except UserError as error:
                 raise self._named(error, error.object_name or obj.name, len(objects)) from None
         return runs[0] if len(runs) == 1 else ObjectRuns(runs, self._errors)
 
@@ -544,7 +545,7 @@ class ModalJobs:
     def _named(error, name, count):
         if count == 1:
             return error
-        return operators.UserError(f"'{name}': {error}. Nothing was changed")
+        return UserError(f"'{name}': {error}. Nothing was changed")
 
     def _report_all(self, reports):
         for level, message in reports:
@@ -651,7 +652,7 @@ class ModalJobs:
                 self._show_status(context)
             if self._job.done:
                 return self._step(context)
-        return {'PASS_THROUGH'} if event.type in operators._NAVIGATION else {'RUNNING_MODAL'}
+        return {'PASS_THROUGH'} if event.type in common.NAVIGATION else {'RUNNING_MODAL'}
 
     def _step(self, context):
         try:

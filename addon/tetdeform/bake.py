@@ -10,7 +10,8 @@ import numpy as np
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 from bpy.types import Operator, Panel, PropertyGroup
 
-from . import animation_io, helpers, operators, ui
+from . import animation_io, common, gathering, helpers, panels, results
+from .common import UserError
 
 DEFAULT_PREFIX = "TetDeform Bake"
 # Output AUTO writes a point cache past these: each shape key holds the whole mesh (12 bytes a
@@ -69,8 +70,8 @@ def cache_path(obj, settings, stem=None):
     '//<stem>.pc2' (stem: the object's name)."""
     path = settings.cache_file or f"//{bpy.path.clean_name(stem or obj.name)}.pc2"
     if path.startswith("//") and not bpy.data.filepath:
-        raise operators.UserError("The point cache goes next to the .blend file: save the file "
-                                  "first, or set an absolute Cache File")
+        raise UserError("The point cache goes next to the .blend file: save the file "
+                        "first, or set an absolute Cache File")
     return path, bpy.path.abspath(path)
 
 
@@ -161,8 +162,8 @@ class FrameBake:
         settings = getattr(obj, self.settings_attribute)
         first, last = frame_range(context, settings)
         if last < first:
-            raise operators.UserError(f"The frame range {first}..{last} is empty: the end must "
-                                      "not come before the start")
+            raise UserError(f"The frame range {first}..{last} is empty: the end must "
+                            "not come before the start")
         self.context, self.scene, self.object_name = context, context.scene, obj.name
         self.frames = list(range(first, last + 1))
         self.total = len(self.frames)
@@ -178,7 +179,7 @@ class FrameBake:
     def object(self):
         obj = bpy.data.objects.get(self.object_name)
         if obj is None:
-            raise operators.UserError(f"'{self.object_name}' was deleted during the bake")
+            raise UserError(f"'{self.object_name}' was deleted during the bake")
         return obj
 
     def add_figures(self, iterations, seconds, min_det, inverted):
@@ -201,7 +202,7 @@ class FrameBake:
     def finish(self):
         obj = self.object()
         if not self.points:
-            raise operators.UserError(f"{self.stopped}. Nothing was baked")
+            raise UserError(f"{self.stopped}. Nothing was baked")
         frames = self.frames[:len(self.points)]
         writing = time.perf_counter()
         if self.output == 'POINT_CACHE':  # first, so that a file that cannot be written
@@ -209,8 +210,8 @@ class FrameBake:
             try:
                 animation_io.write_pc2(absolute, self.points, frames[0])
             except OSError as error:
-                raise operators.UserError(f"Cannot write the point cache {absolute}: "
-                                          f"{error.strerror or error}") from None
+                raise UserError(f"Cannot write the point cache {absolute}: "
+                                f"{error.strerror or error}") from None
         remove_bake(obj, self.prefix)
         if self.output == 'KEYS':
             digits = max(4, len(str(frames[-1])))
@@ -254,8 +255,8 @@ class FrameBake:
 
 class FrameChain:
     """The frames of one object's bake, solved one after the other on the worker thread (the
-    `problem` of an operators.SolveJob), each warm-started from the frame before; touches no
-    bpy data. inputs: the frames' operators.SolveInputs, read before; first: the first frame's
+    `problem` of a results.SolveJob), each warm-started from the frame before; touches no
+    bpy data. inputs: the frames' gathering.SolveInputs, read before; first: the first frame's
     problem (built then, so that its errors are found before anything runs). points: the
     solved frames' object-space vertex positions ((#V, 3) float32 each); stopped: why the chain
     ended before its last frame (a sentence), or None."""
@@ -270,7 +271,7 @@ class FrameChain:
         for number, frame in enumerate(self.frames[:len(self.inputs)]):
             try:
                 problem = self.first if number == 0 else self.inputs[number].problem(previous)
-            except operators.UserError as error:
+            except UserError as error:
                 self.stopped = f"Frame {frame}: {error}"
                 break
             self.inputs[number] = None  # its mesh may be the frame's own: let it go
@@ -320,10 +321,10 @@ class BakeRun(FrameBake):
     def __init__(self, context, obj):
         prefix = obj.tetdeform_bake.key_prefix.strip()
         if not prefix:
-            raise operators.UserError("Give the bake a Key Prefix")
+            raise UserError("Give the bake a Key Prefix")
         super().__init__(context, obj, prefix)
         self.original_frame = (self.scene.frame_current, self.scene.frame_subframe)
-        self._reads = operators.CachedReads()
+        self._reads = gathering.CachedReads()
         self._inputs, self._first, self._read_stop = [], None, None
         self._chain = self._job = None
 
@@ -342,12 +343,12 @@ class BakeRun(FrameBake):
         if self._read_stop is not None:
             return
         try:
-            inputs = operators.gather_inputs(self.object(), self._reads)
+            inputs = gathering.gather_inputs(self.object(), self._reads)
             if not self._inputs:
                 self._first = inputs.problem()
-        except operators.UserError as error:
+        except UserError as error:
             if not self._inputs:
-                raise operators.UserError(str(error), self.object_name) from None
+                raise UserError(str(error), self.object_name) from None
             self._read_stop = f"Frame {frame}: {error}"
             return
         self._inputs.append(inputs)
@@ -360,7 +361,7 @@ class BakeRun(FrameBake):
         self._chain = FrameChain(self.frames, self._inputs, self._first,
                                  len(self.object().data.vertices))
         self._inputs = []
-        self._job = operators.SolveJob(self._chain)
+        self._job = results.SolveJob(self._chain)
         self._job.start()
         return self._job
 
@@ -387,7 +388,7 @@ class BakeRun(FrameBake):
         self.scene.frame_set(frame, subframe=subframe)  # evaluates the new bake at that frame
 
 
-class OBJECT_OT_tetdeform_bake(animation_io.ModalJobs, operators._MeshOperator, Operator):
+class OBJECT_OT_tetdeform_bake(animation_io.ModalJobs, common.MeshOperator, Operator):
     """Solve every frame of the range (each from the frame before) and write the frames as
     keyed shape keys or a point cache; baking again replaces them. Esc cancels"""
     bl_idname = "object.tetdeform_bake"
@@ -398,7 +399,7 @@ class OBJECT_OT_tetdeform_bake(animation_io.ModalJobs, operators._MeshOperator, 
     several_objects = True
 
 
-class OBJECT_OT_tetdeform_bake_clear(operators._MeshOperator, Operator):
+class OBJECT_OT_tetdeform_bake_clear(common.MeshOperator, Operator):
     """Remove the baked frame keys and the bake's Mesh Cache modifier (the .pc2 file stays)"""
     bl_idname = "object.tetdeform_bake_clear"
     bl_label = "Clear Bake"
@@ -411,7 +412,7 @@ class OBJECT_OT_tetdeform_bake_clear(operators._MeshOperator, Operator):
         return {'FINISHED'}
 
 
-class VIEW3D_PT_tetdeform_bake(ui._Sidebar, Panel):
+class VIEW3D_PT_tetdeform_bake(panels.Sidebar, Panel):
     bl_label = "Bake Handles"
     bl_parent_id = "VIEW3D_PT_tetdeform"
     bl_options = {'DEFAULT_CLOSED'}
@@ -440,7 +441,7 @@ def draw_panel(layout, context, settings, more, operator, clear_operator):
         layout.prop(settings, name)
     running = animation_io.running_status(context.active_object, operator)
     if running is not None:
-        ui._message(layout, f"Baking {running}", 'TIME')
+        panels.message(layout, f"Baking {running}", 'TIME')
     row = layout.row(align=True)
     row.enabled = running is None
     row.operator(operator, icon='REC')

@@ -9,8 +9,8 @@ import bpy
 import numpy as np
 from bpy.types import Operator
 
-from . import animation_io, api, helpers, mesher, operators
-from .operators import UserError
+from . import animation_io, api, common, helpers, mesher, results
+from .common import UserError
 
 # A cage leaving more than this fraction of the vertices outside is refused at bind.
 _MAX_OUTSIDE = 0.25
@@ -135,7 +135,7 @@ class BindInput:
     cage object's surface. build() then needs nothing of bpy."""
 
     def __init__(self, obj):
-        operators.single_user(obj)
+        common.single_user(obj)
         settings = obj.tetdeform
         self.name, self.mode = obj.name, settings.bind_mode
         self.quality, self.max_volume = settings.quality, settings.max_volume
@@ -143,9 +143,9 @@ class BindInput:
         self.V, self.F = helpers.object_surface(obj)
         if len(self.F) == 0:
             raise UserError(f"'{obj.name}' has no faces to bind")
-        operators._check_finite(obj, self.V, f"'{obj.name}'")
+        common.check_finite(obj, self.V, f"'{obj.name}'")
         self.fingerprint = helpers.fingerprint(self.V)
-        self.frame = operators._solve_frame(obj)
+        self.frame = common.solve_frame(obj)
         self.cage = self._cage_surface(obj, settings) if self.mode == 'CAGE_OBJECT' else None
         self.seconds = self._estimated_seconds()
         self.phase = "starting"
@@ -167,7 +167,7 @@ class BindInput:
         if cage == obj:
             raise UserError("The cage must be another object than the one it deforms")
         CV, CF = helpers.surface_in_space_of(obj, cage)
-        operators._check_finite(cage, CV, f"the cage '{cage.name}'")
+        common.check_finite(cage, CV, f"the cage '{cage.name}'")
         return cage.name, self.frame.points(CV), CF
 
     def build(self, cancel=None):
@@ -312,8 +312,8 @@ class BindRun:
         if len(self._built) == len(self._inputs):
             return None
         bind_input = self._current()
-        job = operators.WorkerJob(lambda cancel: _attempt(bind_input, cancel),
-                                  "tetdeform bind")
+        job = results.WorkerJob(lambda cancel: _attempt(bind_input, cancel),
+                                "tetdeform bind")
         self._started = time.monotonic()
         job.start()
         return job
@@ -361,7 +361,7 @@ class BindRun:
         """Nothing to put back: binds are stored only by finish()."""
 
 
-class OBJECT_OT_tetdeform_bind(animation_io.ModalJobs, operators._MeshOperator, Operator):
+class OBJECT_OT_tetdeform_bind(animation_io.ModalJobs, common.MeshOperator, Operator):
     """Fill the mesh with tets, or build a cage and embed the mesh in it; every selected mesh
     object, each with its own settings. Esc cancels"""
     bl_idname = "object.tetdeform_bind"
@@ -374,7 +374,7 @@ class OBJECT_OT_tetdeform_bind(animation_io.ModalJobs, operators._MeshOperator, 
                               if o != active and helpers.is_mesh_object(o)]
         # A selected Cage Object of another is the cage it is deformed by, not a mesh to bind.
         cages = {o.tetdeform.cage_object for o in objects if o.tetdeform.bind_mode == 'CAGE_OBJECT'}
-        with operators.object_mode(context):  # Edit-mode changes reach the mesh only then
+        with common.object_mode(context):  # Edit-mode changes reach the mesh only then
             return BindRun([o for o in objects if o == active or o not in cages])
 
 

@@ -18,7 +18,8 @@ import numpy as np
 from bpy.props import BoolProperty, EnumProperty, IntProperty, PointerProperty, StringProperty
 from bpy.types import Operator, Panel, PropertyGroup
 
-from . import animation_io, api, helpers, operators, shapes, ui
+from . import animation_io, api, common, helpers, panels, results, shapes, stored_bind
+from .common import UserError
 
 
 class TetDeformTransferSettings(PropertyGroup):
@@ -59,7 +60,7 @@ class Side:
 
     def __init__(self, obj, embedding=None):
         self.name, self.count = obj.name, len(obj.data.vertices)
-        self.frame = operators._solve_frame(obj)
+        self.frame = common.solve_frame(obj)
         self.offset = np.array(obj.matrix_world.translation)
         self.embedding = embedding
         self.mesh = None
@@ -68,9 +69,9 @@ class Side:
     def bound(cls, obj, role):
         """The side of obj's stored bind (refused when obj is not bound or the bind is stale)."""
         try:
-            object_mesh, embedding, _rest = operators.load_current_bind(obj)
-        except operators.UserError as error:
-            raise operators.UserError(f"The {role} '{obj.name}': {error}") from None
+            object_mesh, embedding, _rest = stored_bind.load_current_bind(obj)
+        except UserError as error:
+            raise UserError(f"The {role} '{obj.name}': {error}") from None
         side = cls(obj, embedding)
         side.mesh = api.TetMesh(side.world(object_mesh.vertices), object_mesh.tets,
                                   object_mesh.num_surface_vertices)
@@ -90,12 +91,12 @@ class Side:
 def _source(obj):
     source = obj.tetdeform_transfer.source
     if source is None:
-        raise operators.UserError("Pick the Source: the bound object whose keys to transfer")
+        raise UserError("Pick the Source: the bound object whose keys to transfer")
     if source == obj:
-        raise operators.UserError("The source must be another object than the target (the "
-                                  "active object)")
+        raise UserError("The source must be another object than the target (the "
+                        "active object)")
     if not source.users_scene:
-        raise operators.UserError(f"The source '{source.name}' is in no scene (was it deleted?)")
+        raise UserError(f"The source '{source.name}' is in no scene (was it deleted?)")
     return source
 
 
@@ -103,15 +104,15 @@ def _source_keys(source, name):
     """[(key name, object-space positions)] of the source keys to transfer, checked."""
     keys = source.data.shape_keys
     if keys is None or len(keys.key_blocks) < 2:
-        raise operators.UserError(f"The source '{source.name}' has no shape keys to transfer")
+        raise UserError(f"The source '{source.name}' has no shape keys to transfer")
     if name:
         chosen = keys.key_blocks.get(name)
         if chosen is None:
-            raise operators.UserError(f"The shape key '{name}' does not exist on "
-                                      f"'{source.name}'")
+            raise UserError(f"The shape key '{name}' does not exist on "
+                            f"'{source.name}'")
         if chosen == keys.reference_key:
-            raise operators.UserError(f"'{name}' is the Basis of '{source.name}': pick a key "
-                                      "that moves it (or none, for all of them)")
+            raise UserError(f"'{name}' is the Basis of '{source.name}': pick a key "
+                            "that moves it (or none, for all of them)")
         blocks = [chosen]
     else:
         blocks = [k for k in keys.key_blocks if k != keys.reference_key]
@@ -119,7 +120,7 @@ def _source_keys(source, name):
     found = []
     for key in blocks:
         positions = helpers.shape_key_positions(key)
-        operators._check_finite(source, positions, f"the shape key '{key.name}'")
+        common.check_finite(source, positions, f"the shape key '{key.name}'")
         if not np.array_equal(positions, rest):
             found.append((key.name, positions))
     return found
@@ -149,11 +150,11 @@ def _source_caches(source):
         try:
             start, rate, frames = animation_io.read_pc2(path)
         except (OSError, ValueError) as error:
-            raise operators.UserError(f"The point cache of '{source.name}' ({modifier.name}) "
-                                      f"cannot be read: {error}") from None
+            raise UserError(f"The point cache of '{source.name}' ({modifier.name}) "
+                            f"cannot be read: {error}") from None
         if frames.shape[1] != len(source.data.vertices):
-            raise operators.UserError(f"The point cache {path} has {frames.shape[1]} points, "
-                                      f"'{source.name}' {len(source.data.vertices)} vertices")
+            raise UserError(f"The point cache {path} has {frames.shape[1]} points, "
+                            f"'{source.name}' {len(source.data.vertices)} vertices")
         caches.append(SourceCache(modifier.name, path, start, rate, frames))
     return caches
 
@@ -162,7 +163,7 @@ def _source_caches(source):
 
 class TransferProblem:
     """One source key transferred; gathered on the main thread, solve() runs on the worker
-    (through operators.SolveJob) and touches no bpy data."""
+    (through results.SolveJob) and touches no bpy data."""
 
     def __init__(self, source, target, label, surface, anchors, correspondence):
         self.source, self.target = source, target
@@ -192,8 +193,8 @@ class TransferRun:
         self.caches = [] if settings.shape_key or not settings.point_caches else \
             _source_caches(source_obj)
         if not keys and not self.caches:
-            raise operators.UserError(f"No shape key of '{source_obj.name}' moves it, and it "
-                                      "plays no point cache: nothing to transfer")
+            raise UserError(f"No shape key of '{source_obj.name}' moves it, and it "
+                            "plays no point cache: nothing to transfer")
         self.source = Side.bound(source_obj, "source")
         self.correspondence = settings.correspondence.lower()
         if settings.correspondence == 'COMPATIBLE':
@@ -220,13 +221,13 @@ class TransferRun:
     def _compatible_target(self, obj, source_obj):
         """The target with the source's tets, its interior filled flip-free."""
         if self.source.embedding is not None:
-            raise operators.UserError("Same Topology gives the target the source's tets, so the "
-                                      f"source '{source_obj.name}' must be bound as a Mesh; for "
-                                      "a cage bind use Overlap")
+            raise UserError("Same Topology gives the target the source's tets, so the "
+                            f"source '{source_obj.name}' must be bound as a Mesh; for "
+                            "a cage bind use Overlap")
         shapes.check_same_topology(source_obj, obj, "Same Topology needs a copy of the source "
                                                     "with only its vertices moved; use Overlap")
         rest = helpers.vertex_positions(obj.data)
-        operators._check_finite(obj, rest, f"'{obj.name}'")
+        common.check_finite(obj, rest, f"'{obj.name}'")
         target = Side(obj)
         filled, _ = shapes.tet_state(self.source.mesh, None, target.world(rest),
                                      f"'{obj.name}' with the tets of '{source_obj.name}'")
@@ -237,7 +238,7 @@ class TransferRun:
     def next_job(self):
         if len(self.results) == len(self.problems):
             return None
-        self._job = operators.SolveJob(self.problems[len(self.results)])
+        self._job = results.SolveJob(self.problems[len(self.results)])
         self._job.start()
         return self._job
 
@@ -250,14 +251,14 @@ class TransferRun:
         # may not be solvable (it was on Blender 3.4's subdivided Suzanne, not on 5.2's): the
         # cause the user must hear is that the two do not overlap.
         if result.stats["unmatched"] == self.target.mesh.num_tets:
-            raise operators.UserError(f"'{self.target.name}' and '{self.source.name}' do not "
-                                      "overlap: Overlap needs the target's rest shape where the "
-                                      "source's is (move one onto the other)")
+            raise UserError(f"'{self.target.name}' and '{self.source.name}' do not "
+                            "overlap: Overlap needs the target's rest shape where the "
+                            "source's is (move one onto the other)")
         if not result.ok:
-            raise operators.UserError(f"{problem.label[:1].upper() + problem.label[1:]} could not "
-                                      "be transferred "
-                                      f"without inverting a tet ({result.stats['message']}); "
-                                      "nothing was changed")
+            raise UserError(f"{problem.label[:1].upper() + problem.label[1:]} could not "
+                            "be transferred "
+                            f"without inverting a tet ({result.stats['message']}); "
+                            "nothing was changed")
         self.results.append(result)
 
     def abort(self):
@@ -266,7 +267,7 @@ class TransferRun:
     def finish(self):
         obj = bpy.data.objects.get(self.object_name)
         if obj is None:
-            raise operators.UserError(f"'{self.object_name}' was deleted during the transfer")
+            raise UserError(f"'{self.object_name}' was deleted during the transfer")
         names = self.key_names
         points = [self.target.object_points(r.positions) for r in self.results]
         reports = []
@@ -289,8 +290,8 @@ class TransferRun:
             try:
                 animation_io.write_pc2(path, frames, cache.start, cache.rate)
             except OSError as error:
-                raise operators.UserError(f"Cannot write the point cache {path}: "
-                                          f"{error.strerror}") from None
+                raise UserError(f"Cannot write the point cache {path}: "
+                                f"{error.strerror}") from None
             animation_io.attach_mesh_cache(bpy.context, obj, cache.modifier, path,
                                            int(round(cache.start)))
             reports.append(('INFO', f"Transferred the point cache {cache.modifier} "
@@ -315,7 +316,7 @@ class TransferRun:
 
 # --- operator and panel -------------------------------------------------------------------
 
-class OBJECT_OT_tetdeform_transfer(animation_io.ModalJobs, operators._MeshOperator, Operator):
+class OBJECT_OT_tetdeform_transfer(animation_io.ModalJobs, common.MeshOperator, Operator):
     """Give this object the source's shape keys, deformed tet by tet the way the source is
     (Eq. 7); keys of the same name are replaced. Esc cancels"""
     bl_idname = "object.tetdeform_transfer"
@@ -325,7 +326,7 @@ class OBJECT_OT_tetdeform_transfer(animation_io.ModalJobs, operators._MeshOperat
     run_class = TransferRun
 
 
-class VIEW3D_PT_tetdeform_transfer(ui._Sidebar, Panel):
+class VIEW3D_PT_tetdeform_transfer(panels.Sidebar, Panel):
     bl_label = "Transfer"
     bl_parent_id = "VIEW3D_PT_tetdeform"
     bl_options = {'DEFAULT_CLOSED'}
@@ -333,12 +334,12 @@ class VIEW3D_PT_tetdeform_transfer(ui._Sidebar, Panel):
     def draw(self, context):
         layout = self.layout
         settings = context.active_object.tetdeform_transfer
-        ui._labelled(layout, "Source", settings, "source")
+        panels.labelled(layout, "Source", settings, "source")
         source = settings.source
         if source is not None and source.data.shape_keys is not None:
-            ui._labelled(layout, "Key", settings, "shape_key",
-                         (source.data.shape_keys, "key_blocks"))
-        ui._labelled(layout, "Match", settings, "correspondence")
+            panels.labelled(layout, "Key", settings, "shape_key",
+                            (source.data.shape_keys, "key_blocks"))
+        panels.labelled(layout, "Match", settings, "correspondence")
         if not settings.shape_key:
             layout.prop(settings, "point_caches")
         layout.operator("object.tetdeform_transfer", icon='SHAPEKEY_DATA')

@@ -13,7 +13,8 @@ import numpy as np
 from bpy.props import FloatProperty, IntProperty, StringProperty
 from bpy.types import Operator, Panel, PropertyGroup
 
-from . import animation_io, api, helpers, operators, ui
+from . import animation_io, api, common, gathering, helpers, panels, results
+from .common import UserError
 
 # Live operators running, by object name: the button and the shortcut toggle them.
 _RUNNING = {}
@@ -35,13 +36,13 @@ class TetDeformLiveSettings(PropertyGroup):
 class LiveSession:
     """The bound problem of a mesh object kept across updates: update(budget) reads the
     controls, gives the solver their new transforms when they moved, iterates within the budget
-    and writes the result key. Raises operators.UserError (like Solve) on a problem."""
+    and writes the result key. Raises UserError (like Solve) on a problem."""
 
     def __init__(self, obj, linear=None):
         self.name = obj.name
-        self._reads = operators.CachedReads()
+        self._reads = gathering.CachedReads()
         with_key = obj.tetdeform.handle_shape_key != ""
-        self.problem = operators.gather(obj, reads=self._reads)
+        self.problem = gathering.gather(obj, reads=self._reads)
         if linear is not None:  # "auto", "cholesky" or "cg": the benchmark compares them
             self.problem.options.linear = linear
         self.session = api.Session(self.problem)
@@ -67,17 +68,17 @@ class LiveSession:
     def object(self):
         obj = bpy.data.objects.get(self.name)
         if obj is None or not helpers.is_bound(obj):
-            raise operators.UserError(f"'{self.name}' was deleted or unbound during Live")
+            raise UserError(f"'{self.name}' was deleted or unbound during Live")
         return obj
 
     def _current_targets(self, obj):
-        _names, _groups, transforms = operators.object_handles(
+        _names, _groups, transforms = gathering.object_handles(
             obj, self.problem.solve_frame, self._reads.bind(obj)[2], self._reads)
         if self._key_group:
             transforms.append(None)
         if len(transforms) != len(self._targets):
-            raise operators.UserError("The handles changed during Live: leave Live and start "
-                                      "it again")
+            raise UserError("The handles changed during Live: leave Live and start "
+                            "it again")
         return transforms
 
     def update(self, budget):
@@ -126,9 +127,9 @@ class LiveSession:
         result = self.session.result()
         result.stats.update(self._since_move)
         try:
-            operators.apply_result(obj, self.problem, result)
+            results.apply_result(obj, self.problem, result)
             self.message = ""
-        except operators.UserError as error:  # e.g. unreachable: the flip-free shape stays
+        except UserError as error:  # e.g. unreachable: the flip-free shape stays
             self.message = str(error)
 
     def finish(self):
@@ -154,7 +155,7 @@ def _redraw(context):
             area.tag_redraw()
 
 
-class OBJECT_OT_tetdeform_live(operators._MeshOperator, Operator):
+class OBJECT_OT_tetdeform_live(common.MeshOperator, Operator):
     """Live editing: the result key follows the handles' controls while you move them (G, R, S,
     the gizmo, playback). Esc, or Live again, leaves it; the result stays as one undo step"""
     bl_idname = "object.tetdeform_live"
@@ -168,16 +169,16 @@ class OBJECT_OT_tetdeform_live(operators._MeshOperator, Operator):
     def invoke(self, context, _event):
         if context.window is None:
             return self.execute(context)
-        obj = operators._mesh_object(context)
+        obj = common.mesh_object(context)
         running = _RUNNING.get(obj.name)
         if running is not None:  # the toggle: the running operator leaves at its next tick
             running.stop_requested = True
             return {'CANCELLED'}
         try:
-            with operators.object_mode(context):
+            with common.object_mode(context):
                 context.view_layer.update()
                 self._live = LiveSession(obj)
-        except (operators.UserError, ValueError, RuntimeError) as error:
+        except (UserError, ValueError, RuntimeError) as error:
             self.report({'ERROR'}, str(error))
             return {'CANCELLED'}
         self.stop_requested = False
@@ -211,7 +212,7 @@ class OBJECT_OT_tetdeform_live(operators._MeshOperator, Operator):
         _redraw(context)
 
     def modal(self, context, event):
-        errors = (operators.UserError, ValueError, RuntimeError)
+        errors = (UserError, ValueError, RuntimeError)
         if self.stop_requested or (event.type == 'ESC' and event.value == 'PRESS'):
             self._end(context)
             try:
@@ -249,7 +250,7 @@ def is_running(obj):
     return obj is not None and obj.name in _RUNNING
 
 
-class VIEW3D_PT_tetdeform_live(ui._Sidebar, Panel):
+class VIEW3D_PT_tetdeform_live(panels.Sidebar, Panel):
     bl_label = "Live"
     bl_parent_id = "VIEW3D_PT_tetdeform_solve"
 

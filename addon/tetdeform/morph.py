@@ -20,7 +20,8 @@ from bpy.props import (CollectionProperty, EnumProperty, FloatProperty, IntPrope
                        PointerProperty, StringProperty, BoolProperty)
 from bpy.types import Operator, Panel, PropertyGroup, UIList
 
-from . import animation_io, api, helpers, operators, shapes, ui
+from . import animation_io, api, common, helpers, panels, results, shapes, stored_bind
+from .common import UserError
 
 DEFAULT_NAME = "TetDeform Morph"
 
@@ -85,7 +86,7 @@ def _key(obj, name, role):
     keys = obj.data.shape_keys
     key = keys.key_blocks.get(name) if keys is not None else None
     if key is None:
-        raise operators.UserError(f"The {role} shape key '{name}' does not exist on '{obj.name}'")
+        raise UserError(f"The {role} shape key '{name}' does not exist on '{obj.name}'")
     return key
 
 
@@ -93,15 +94,15 @@ def _target_shape(obj, target, number):
     """(label, object-space positions) of one To shape."""
     if target.kind == 'KEY':
         if not target.shape_key:
-            raise operators.UserError(f"To {number} has no shape key: pick one")
+            raise UserError(f"To {number} has no shape key: pick one")
         return f"the key '{target.shape_key}'", helpers.shape_key_positions(
             _key(obj, target.shape_key, "To"))
     other = target.object
     if other is None:
-        raise operators.UserError(f"To {number} has no object: pick a mesh of the same topology")
+        raise UserError(f"To {number} has no object: pick a mesh of the same topology")
     if other == obj:
-        raise operators.UserError(f"To {number} is '{obj.name}' itself: pick a shape key of it, "
-                                  "or another object")
+        raise UserError(f"To {number} is '{obj.name}' itself: pick a shape key of it, "
+                        "or another object")
     shapes.check_same_topology(obj, other, "a To object must be a copy of the mesh with only "
                                "its vertices moved")
     return f"the object '{other.name}'", helpers.vertex_positions(other.data)
@@ -117,20 +118,20 @@ def surface_shapes(obj, rest):
     else:
         chain = [("Basis", rest)]
     if len(settings.targets) == 0:
-        raise operators.UserError("No To shape: add a shape key (or an object of the same "
-                                  "topology) to morph to")
+        raise UserError("No To shape: add a shape key (or an object of the same "
+                        "topology) to morph to")
     own = set(animation_io.owned_keys(obj, settings.name.strip()))
     for number, target in enumerate(settings.targets, start=1):
         if target.kind == 'KEY' and target.shape_key in own:
-            raise operators.UserError(f"To {number} is the morph's own in-between "
-                                      f"'{target.shape_key}': pick a key of your own")
+            raise UserError(f"To {number} is the morph's own in-between "
+                            f"'{target.shape_key}': pick a key of your own")
         chain.append(_target_shape(obj, target, number))
     for label, points in chain:
-        operators._check_finite(obj, points, label)
+        common.check_finite(obj, points, label)
     for (label_a, a), (label_b, b) in zip(chain, chain[1:]):
         if np.array_equal(a, b):
-            raise operators.UserError(f"{label_a[:1].upper() + label_a[1:]} and {label_b} are "
-                                      "the same shape: nothing to morph")
+            raise UserError(f"{label_a[:1].upper() + label_a[1:]} and {label_b} are "
+                            "the same shape: nothing to morph")
     return chain
 
 
@@ -138,7 +139,7 @@ def surface_shapes(obj, rest):
 
 class MorphProblem:
     """Everything the morph needs, gathered on the main thread; solve() runs on the worker
-    (through operators.SolveJob) and touches no bpy data."""
+    (through results.SolveJob) and touches no bpy data."""
 
     def __init__(self, mesh, embedding, surfaces, anchors, inbetweens, from_basis, metric,
                  labels=None, volume_stiffness=0.0, crossfade_tolerance=0.0,
@@ -216,20 +217,20 @@ class MorphRun:
 
     def __init__(self, context, obj):
         settings = obj.tetdeform_morph
-        self.name = _morph_name(obj)
-        object_mesh, embedding, rest = operators.load_current_bind(obj)
-        self.frame = operators._solve_frame(obj)
+        self.name = morph_name(obj)
+        object_mesh, embedding, rest = stored_bind.load_current_bind(obj)
+        self.frame = common.solve_frame(obj)
         mesh = self.frame.tet_mesh(object_mesh)
         chain = surface_shapes(obj, rest)
         anchors = (shapes.anchor_vertices(obj, embedding, settings.anchor_group)
                    if settings.anchor_group else None)
         solve = obj.tetdeform
         if solve.metric not in ('LSD', 'IMR'):
-            raise operators.UserError(f"Morph needs a metric with a barrier: set the Solve "
-                                      f"panel's Metric to LSD or IMR (it is {solve.metric})")
+            raise UserError(f"Morph needs a metric with a barrier: set the Solve "
+                            f"panel's Metric to LSD or IMR (it is {solve.metric})")
         if settings.max_inbetweens < settings.inbetweens:
-            raise operators.UserError(f"Max In-betweens ({settings.max_inbetweens}) is below "
-                                      f"In-betweens ({settings.inbetweens}): raise it")
+            raise UserError(f"Max In-betweens ({settings.max_inbetweens}) is below "
+                            f"In-betweens ({settings.inbetweens}): raise it")
         self.labels = [label for label, _ in chain]
         self.problem = MorphProblem(mesh, embedding, [self.frame.points(p) for _, p in chain],
                                     anchors, settings.inbetweens, chain[0][0] == "Basis",
@@ -245,7 +246,7 @@ class MorphRun:
     def next_job(self):
         if self._job is not None:
             return None
-        self._job = operators.SolveJob(self.problem)
+        self._job = results.SolveJob(self.problem)
         self._job.start()
         return self._job
 
@@ -255,13 +256,13 @@ class MorphRun:
     def accept(self, outcome):
         sequence = outcome.sequence
         if not outcome.complete:
-            raise operators.UserError(
+            raise UserError(
                 f"The morph could not be solved without inverting a tet ({sequence.message}; "
                 f"the slider is s / {len(self.labels) - 1}): give it more in-betweens or bind "
                 "with more tets; nothing was changed")
         inverted = sum(q["inverted"] for q in outcome.quality)
         if inverted:
-            raise operators.UserError(f"The morph inverted {inverted} tets; nothing was changed")
+            raise UserError(f"The morph inverted {inverted} tets; nothing was changed")
         self.outcome = outcome
 
     def abort(self):
@@ -270,7 +271,7 @@ class MorphRun:
     def finish(self):
         obj = bpy.data.objects.get(self.object_name)
         if obj is None:
-            raise operators.UserError(f"'{self.object_name}' was deleted during the morph")
+            raise UserError(f"'{self.object_name}' was deleted during the morph")
         outcome, problem = self.outcome, self.problem
         first = 1 if problem.from_basis else 0  # Basis itself needs no key
         values = outcome.sequence.samples
@@ -336,16 +337,17 @@ def remove_morph(obj, name):
     return animation_io.remove_owned(obj, name)
 
 
-def _morph_name(obj):
+def morph_name(obj):
+    """The morph's name (its slider and key prefix), refused when empty."""
     name = obj.tetdeform_morph.name.strip()
     if not name:
-        raise operators.UserError("Give the morph a Name (its slider and key prefix)")
+        raise UserError("Give the morph a Name (its slider and key prefix)")
     return name
 
 
 # --- operators and panel ------------------------------------------------------------------
 
-class OBJECT_OT_tetdeform_morph(animation_io.ModalJobs, operators._MeshOperator, Operator):
+class OBJECT_OT_tetdeform_morph(animation_io.ModalJobs, common.MeshOperator, Operator):
     """Solve flip-free in-betweens from From through the To shapes and make them one slider
     (a custom property) to key; morphing again replaces them. Esc cancels"""
     bl_idname = "object.tetdeform_morph"
@@ -355,53 +357,7 @@ class OBJECT_OT_tetdeform_morph(animation_io.ModalJobs, operators._MeshOperator,
     run_class = MorphRun
 
 
-class OBJECT_OT_tetdeform_morph_clear(operators._MeshOperator, Operator):
-    """Remove the morph: its in-between keys and their drivers (with those left of in-betweens
-    deleted by hand) and its bake. The slider and its keyframes stay unless Remove Slider, so
-    that morphing again plays the same animation"""
-    bl_idname = "object.tetdeform_morph_clear"
-    bl_label = "Clear Morph"
-    bl_options = {'REGISTER', 'UNDO'}
-
-    remove_slider: BoolProperty(
-        name="Remove Slider", default=False,
-        description="Also remove the slider (the object's custom property) and its keyframes")
-    remove_bake: BoolProperty(
-        name="Remove Bake", default=True,
-        description="Also remove the Bake Morph frames (keys or Mesh Cache modifier; the .pc2 "
-                    "file stays), which would go on playing the morph")
-
-    def execute(self, context):
-        obj = context.active_object
-        try:
-            name = _morph_name(obj)
-        except operators.UserError as error:
-            self.report({'ERROR'}, str(error))
-            return {'CANCELLED'}
-        from . import morph_bake  # it builds on this module
-        baked = self.remove_bake and morph_bake.is_baked(obj, name)
-        if baked:
-            morph_bake.clear_bake(obj, name)
-        keys, orphans = remove_morph(obj, name)
-        slider = self.remove_slider and animation_io.remove_property(obj, name)
-        if not (keys or orphans or baked or slider):
-            self.report({'INFO'}, f"'{obj.name}' has no morph '{name}': nothing to clear")
-            return {'CANCELLED'}
-        obj.tetdeform_morph.has_stats = False
-        obj.data.update()
-        removed = [f"{keys} in-between keys with their drivers"] if keys else []
-        if orphans:
-            removed.append(f"{orphans} drivers of in-betweens deleted by hand")
-        if baked:
-            removed.append("its bake")
-        if slider:
-            removed.append("the slider and its keyframes")
-        self.report({'INFO'}, f"Cleared the morph '{name}' on '{obj.name}': "
-                              f"{', '.join(removed)}")
-        return {'FINISHED'}
-
-
-class OBJECT_OT_tetdeform_morph_clean(operators._MeshOperator, Operator):
+class OBJECT_OT_tetdeform_morph_clean(common.MeshOperator, Operator):
     """Remove the drivers left of the morph's in-between keys deleted by hand (each is invalid
     and reported on every evaluation); the other in-betweens stay"""
     bl_idname = "object.tetdeform_morph_clean"
@@ -415,7 +371,7 @@ class OBJECT_OT_tetdeform_morph_clean(operators._MeshOperator, Operator):
         return {'FINISHED'}
 
 
-class OBJECT_OT_tetdeform_morph_target_add(operators._MeshOperator, Operator):
+class OBJECT_OT_tetdeform_morph_target_add(common.MeshOperator, Operator):
     """Add a To shape: the active shape key (if it is not Basis or From)"""
     bl_idname = "object.tetdeform_morph_target_add"
     bl_label = "Add To Shape"
@@ -433,7 +389,7 @@ class OBJECT_OT_tetdeform_morph_target_add(operators._MeshOperator, Operator):
         return {'FINISHED'}
 
 
-class OBJECT_OT_tetdeform_morph_target_remove(operators._MeshOperator, Operator):
+class OBJECT_OT_tetdeform_morph_target_remove(common.MeshOperator, Operator):
     """Remove the active To shape"""
     bl_idname = "object.tetdeform_morph_target_remove"
     bl_label = "Remove To Shape"
@@ -458,7 +414,7 @@ class OBJECT_UL_tetdeform_morph_targets(UIList):
                       icon='OBJECT_DATA')
 
 
-class VIEW3D_PT_tetdeform_morph(ui._Sidebar, Panel):
+class VIEW3D_PT_tetdeform_morph(panels.Sidebar, Panel):
     bl_label = "Morph"
     bl_parent_id = "VIEW3D_PT_tetdeform"
     bl_options = {'DEFAULT_CLOSED'}
@@ -526,7 +482,7 @@ class VIEW3D_PT_tetdeform_morph(ui._Sidebar, Panel):
 
 
 _classes = (TetDeformMorphTarget, TetDeformMorphSettings, OBJECT_OT_tetdeform_morph,
-            OBJECT_OT_tetdeform_morph_clear, OBJECT_OT_tetdeform_morph_clean,
+            OBJECT_OT_tetdeform_morph_clean,
             OBJECT_OT_tetdeform_morph_target_add, OBJECT_OT_tetdeform_morph_target_remove,
             OBJECT_UL_tetdeform_morph_targets, VIEW3D_PT_tetdeform_morph)
 

@@ -6,12 +6,14 @@ shapes, bind and anchors) is solved at those values in one sequence, each from t
 and the frames are written as Bake Handles writes them (bake.FrameBake): shape keys keyed one
 per frame, or a PC2 point cache played by a Mesh Cache modifier, named '<morph name> Bake'.
 While baked, the morph's in-between keys are muted so that they do not add on top; Clear Morph
-Bake removes the bake and unmutes them. Settings: Object.tetdeform_morph_bake."""
-import bpy
+Bake removes the bake and unmutes them, and Clear Morph (here, as it builds on the morph)
+removes the morph with its bake. Settings: Object.tetdeform_morph_bake."""
 import numpy as np
+from bpy.props import BoolProperty
 from bpy.types import Operator, Panel, PropertyGroup
 
-from . import animation_io, bake, morph, operators, ui
+from . import animation_io, bake, common, morph, panels
+from .common import UserError
 
 
 class TetDeformMorphBakeSettings(bake.FrameRangeOutput, PropertyGroup):
@@ -56,9 +58,9 @@ class MorphBakeRun(bake.FrameBake):
         self.name = obj.tetdeform_morph.name.strip()
         if self.name and (not animation_io.owned_keys(obj, self.name)
                           or self.name not in obj.keys()):
-            raise operators.UserError(f"'{obj.name}' has no morph '{self.name}' yet (its "
-                                      "in-between keys and slider): press Morph first, then key "
-                                      "the slider and bake it")
+            raise UserError(f"'{obj.name}' has no morph '{self.name}' yet (its "
+                            "in-between keys and slider): press Morph first, then key "
+                            "the slider and bake it")
         self.morph = morph.MorphRun(context, obj)  # the shapes, bind and anchors, checked
         prefix = bake_prefix(self.name)
         super().__init__(context, obj, prefix, cache_stem=f"{obj.name} {prefix}")
@@ -112,7 +114,7 @@ class MorphBakeRun(bake.FrameBake):
         return reports
 
 
-class OBJECT_OT_tetdeform_morph_bake(animation_io.ModalJobs, operators._MeshOperator, Operator):
+class OBJECT_OT_tetdeform_morph_bake(animation_io.ModalJobs, common.MeshOperator, Operator):
     """Solve the morph exactly at the slider's value on every frame of the range and write the
     frames as keyed shape keys or a point cache (the in-betweens are muted meanwhile); baking
     again replaces them. Esc cancels"""
@@ -124,7 +126,52 @@ class OBJECT_OT_tetdeform_morph_bake(animation_io.ModalJobs, operators._MeshOper
     several_objects = True
 
 
-class OBJECT_OT_tetdeform_morph_bake_clear(operators._MeshOperator, Operator):
+class OBJECT_OT_tetdeform_morph_clear(common.MeshOperator, Operator):
+    """Remove the morph: its in-between keys and their drivers (with those left of in-betweens
+    deleted by hand) and its bake. The slider and its keyframes stay unless Remove Slider, so
+    that morphing again plays the same animation"""
+    bl_idname = "object.tetdeform_morph_clear"
+    bl_label = "Clear Morph"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    remove_slider: BoolProperty(
+        name="Remove Slider", default=False,
+        description="Also remove the slider (the object's custom property) and its keyframes")
+    remove_bake: BoolProperty(
+        name="Remove Bake", default=True,
+        description="Also remove the Bake Morph frames (keys or Mesh Cache modifier; the .pc2 "
+                    "file stays), which would go on playing the morph")
+
+    def execute(self, context):
+        obj = context.active_object
+        try:
+            name = morph.morph_name(obj)
+        except UserError as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        baked = self.remove_bake and is_baked(obj, name)
+        if baked:
+            clear_bake(obj, name)
+        keys, orphans = morph.remove_morph(obj, name)
+        slider = self.remove_slider and animation_io.remove_property(obj, name)
+        if not (keys or orphans or baked or slider):
+            self.report({'INFO'}, f"'{obj.name}' has no morph '{name}': nothing to clear")
+            return {'CANCELLED'}
+        obj.tetdeform_morph.has_stats = False
+        obj.data.update()
+        removed = [f"{keys} in-between keys with their drivers"] if keys else []
+        if orphans:
+            removed.append(f"{orphans} drivers of in-betweens deleted by hand")
+        if baked:
+            removed.append("its bake")
+        if slider:
+            removed.append("the slider and its keyframes")
+        self.report({'INFO'}, f"Cleared the morph '{name}' on '{obj.name}': "
+                              f"{', '.join(removed)}")
+        return {'FINISHED'}
+
+
+class OBJECT_OT_tetdeform_morph_bake_clear(common.MeshOperator, Operator):
     """Remove the baked morph (its frame keys or Mesh Cache modifier; the .pc2 file stays) and
     turn the morph's driven in-betweens on again"""
     bl_idname = "object.tetdeform_morph_bake_clear"
@@ -153,7 +200,7 @@ def is_baked(obj, name):
                                                            and modifier.type == 'MESH_CACHE')
 
 
-class VIEW3D_PT_tetdeform_morph_bake(ui._Sidebar, Panel):
+class VIEW3D_PT_tetdeform_morph_bake(panels.Sidebar, Panel):
     bl_label = "Bake Morph"
     bl_parent_id = "VIEW3D_PT_tetdeform_morph"
 
@@ -171,7 +218,8 @@ class VIEW3D_PT_tetdeform_morph_bake(ui._Sidebar, Panel):
 
 
 _classes = (TetDeformMorphBakeSettings, OBJECT_OT_tetdeform_morph_bake,
-            OBJECT_OT_tetdeform_morph_bake_clear, VIEW3D_PT_tetdeform_morph_bake)
+            OBJECT_OT_tetdeform_morph_clear, OBJECT_OT_tetdeform_morph_bake_clear,
+            VIEW3D_PT_tetdeform_morph_bake)
 
 register, unregister = animation_io.registration(_classes, "tetdeform_morph_bake",
                                                  TetDeformMorphBakeSettings)

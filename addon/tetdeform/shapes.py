@@ -4,7 +4,8 @@ bind: the compatible-target step the morph and the transfer share."""
 
 import numpy as np
 
-from . import api, operators
+from . import api, common
+from .common import UserError
 
 
 def topology(mesh):
@@ -22,7 +23,7 @@ def check_same_topology(obj, other, role):
     other_count, other_loops, other_starts = topology(other.data)
     if (count != other_count or not np.array_equal(loops, other_loops)
             or not np.array_equal(starts, other_starts)):
-        raise operators.UserError(
+        raise UserError(
             f"The topology of '{other.name}' differs from that of '{obj.name}' ({other_count} "
             f"against {count} vertices, {len(other_starts)} against {len(starts)} faces, or "
             f"faces through other vertices): {role}")
@@ -40,7 +41,7 @@ def tet_state(mesh, embedding, surface, label, metric="lsd"):
         fit = api.fit_cage(mesh, embedding, surface, metric=metric)
         return fit.positions, np.asarray(fit.residual)
     except ValueError as error:
-        raise operators.UserError(_refusal(label, error)) from None
+        raise UserError(_refusal(label, error)) from None
 
 
 def _refusal(label, error):
@@ -68,8 +69,8 @@ def _refusal(label, error):
 def anchor_vertices(obj, embedding, name):
     """Tet vertices held by the anchor group: its vertices (mesh bind) or the cage vertices of
     the tets holding them (cage bind)."""
-    members, weights = operators._group_members(obj, name, "anchor")
-    members = members[weights >= operators.ANCHOR_WEIGHT]
+    members, weights = common.group_members(obj, name, "anchor")
+    members = members[weights >= common.ANCHOR_WEIGHT]
     if embedding is None:
         return members
     vertices, bary = embedding.points(members)

@@ -1,33 +1,12 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The "TetDeform" tab of the 3D viewport sidebar. Labels are kept short and put in a split
-column of their own, so that nothing is cut at the sidebar's default width."""
-import textwrap
-
+"""The main panel of the "TetDeform" tab (bind, handles, scale region, solve, last solve);
+each workflow has its own panel in its module, and panels.py holds what they all share."""
 import bpy
 from bpy.types import Panel, UIList
 
-from . import animation_io, api, binding, helpers, operators
+from . import animation_io, api, binding, helpers, panels, stored_bind
 
 _KIND_LABELS = {'TETRAHEDRALIZE': "mesh", 'VOXEL_CAGE': "voxel cage", 'CAGE_OBJECT': "cage object"}
-# Characters per line of a wrapped message at the sidebar's default width.
-_WRAP = 26
-
-
-def _labelled(layout, text, data, name, search=None):
-    """A row with the label in a column of its own and the field (or search field) after it."""
-    split = layout.split(factor=0.38)
-    split.label(text=text)
-    if search is None:
-        split.prop(data, name, text="")
-    else:
-        split.prop_search(data, name, search[0], search[1], text="")
-
-
-def _message(layout, text, icon):
-    """A sentence wrapped over several label rows (a label row does not wrap by itself)."""
-    lines = textwrap.wrap(text, _WRAP)
-    for number, line in enumerate(lines):
-        layout.label(text=line, icon=icon if number == 0 else 'BLANK1')
 
 
 class OBJECT_UL_tetdeform_handles(UIList):
@@ -45,17 +24,7 @@ class OBJECT_UL_tetdeform_handles(UIList):
             row.label(text=item.control.name, icon='EMPTY_AXIS')
 
 
-class _Sidebar:
-    bl_space_type = 'VIEW_3D'
-    bl_region_type = 'UI'
-    bl_category = "TetDeform"
-
-    @classmethod
-    def poll(cls, context):
-        return helpers.is_mesh_object(context.active_object)
-
-
-class VIEW3D_PT_tetdeform(_Sidebar, Panel):
+class VIEW3D_PT_tetdeform(panels.Sidebar, Panel):
     bl_label = "TetDeform"
 
     def draw(self, context):
@@ -63,23 +32,23 @@ class VIEW3D_PT_tetdeform(_Sidebar, Panel):
         if not helpers.is_bound(obj):
             self.layout.label(text="Not bound", icon='UNLINKED')
             return
-        problem = operators.bind_problem_cached(obj)
+        problem = stored_bind.bind_problem_cached(obj)
         if problem is not None:
             column = self.layout.column(align=True)
             column.alert = True
             column.label(text="Stale bind", icon='ERROR')
-            _message(column, problem, 'BLANK1')
+            panels.message(column, problem, 'BLANK1')
             return
         kind, tets, _count = helpers.bind_summary(obj)
         self.layout.label(text=f"Bound: {tets} tets ({_KIND_LABELS[kind]})", icon='LINKED')
         if obj.data.users > 1:
             column = self.layout.column(align=True)
             column.alert = True
-            _message(column, f"The mesh is shared by {obj.data.users} objects: make it single "
-                             "user to solve", 'ERROR')
+            panels.message(column, f"The mesh is shared by {obj.data.users} objects: make it "
+                                   "single user to solve", 'ERROR')
 
 
-class VIEW3D_PT_tetdeform_bind(_Sidebar, Panel):
+class VIEW3D_PT_tetdeform_bind(panels.Sidebar, Panel):
     bl_label = "Bind"
     bl_parent_id = "VIEW3D_PT_tetdeform"
 
@@ -87,13 +56,13 @@ class VIEW3D_PT_tetdeform_bind(_Sidebar, Panel):
         layout = self.layout
         obj = context.active_object
         settings = obj.tetdeform
-        _labelled(layout, "Bind", settings, "bind_mode")
+        panels.labelled(layout, "Bind", settings, "bind_mode")
         column = layout.column(align=True)
         if settings.bind_mode == 'VOXEL_CAGE':
             column.prop(settings, "cage_resolution")
         else:
             if settings.bind_mode == 'CAGE_OBJECT':
-                _labelled(layout, "Cage", settings, "cage_object")
+                panels.labelled(layout, "Cage", settings, "cage_object")
                 column = layout.column(align=True)
             column.prop(settings, "quality")
             column.prop(settings, "max_volume", text="Max Vol.")
@@ -102,18 +71,18 @@ class VIEW3D_PT_tetdeform_bind(_Sidebar, Panel):
             cost = binding.MeshBindCost(obj)
             if cost.dense:  # before the minutes and gigabytes, the cage that avoids them
                 column = layout.column(align=True)
-                _message(column, cost.sentence(), 'INFO')
+                panels.message(column, cost.sentence(), 'INFO')
                 column.prop_enum(settings, "bind_mode", 'VOXEL_CAGE', text="Use Voxel Cage")
         running = animation_io.running_status(obj, "object.tetdeform_bind")
         if running is not None:
-            _message(layout, f"Binding {running}", 'TIME')
+            panels.message(layout, f"Binding {running}", 'TIME')
         row = layout.row(align=True)
         row.enabled = running is None
         row.operator("object.tetdeform_bind", icon='MOD_MESHDEFORM')
         row.operator("object.tetdeform_unbind", icon='X')
 
 
-class VIEW3D_PT_tetdeform_handles(_Sidebar, Panel):
+class VIEW3D_PT_tetdeform_handles(panels.Sidebar, Panel):
     bl_label = "Anchors & Handles"
     bl_parent_id = "VIEW3D_PT_tetdeform"
 
@@ -121,7 +90,7 @@ class VIEW3D_PT_tetdeform_handles(_Sidebar, Panel):
         layout = self.layout
         obj = context.active_object
         settings = obj.tetdeform
-        _labelled(layout, "Anchors", settings, "anchor_group", (obj, "vertex_groups"))
+        panels.labelled(layout, "Anchors", settings, "anchor_group", (obj, "vertex_groups"))
         row = layout.row()
         row.template_list("OBJECT_UL_tetdeform_handles", "", settings, "handles", settings,
                           "active_handle", rows=3)
@@ -130,19 +99,19 @@ class VIEW3D_PT_tetdeform_handles(_Sidebar, Panel):
         column.operator("object.tetdeform_handle_remove", text="", icon='REMOVE')
         if 0 <= settings.active_handle < len(settings.handles):
             handle = settings.handles[settings.active_handle]
-            _labelled(layout, "Group", handle, "vertex_group", (obj, "vertex_groups"))
-            _labelled(layout, "Control", handle, "control")
+            panels.labelled(layout, "Group", handle, "vertex_group", (obj, "vertex_groups"))
+            panels.labelled(layout, "Control", handle, "control")
             if handle.control is not None and handle.control.type == 'ARMATURE':
-                _labelled(layout, "Bone", handle, "bone", (handle.control.data, "bones"))
+                panels.labelled(layout, "Bone", handle, "bone", (handle.control.data, "bones"))
             layout.operator("object.tetdeform_handle_rest", icon='ARMATURE_DATA')
         if obj.data.shape_keys is not None:
-            _labelled(layout, "Key", settings, "handle_shape_key",
-                      (obj.data.shape_keys, "key_blocks"))
+            panels.labelled(layout, "Key", settings, "handle_shape_key",
+                            (obj.data.shape_keys, "key_blocks"))
         else:
             layout.label(text="Key handles: add shape keys", icon='SHAPEKEY_DATA')
 
 
-class VIEW3D_PT_tetdeform_scale(_Sidebar, Panel):
+class VIEW3D_PT_tetdeform_scale(panels.Sidebar, Panel):
     bl_label = "Scale Region"
     bl_parent_id = "VIEW3D_PT_tetdeform_handles"
     bl_options = {'DEFAULT_CLOSED'}
@@ -151,14 +120,14 @@ class VIEW3D_PT_tetdeform_scale(_Sidebar, Panel):
         layout = self.layout
         obj = context.active_object
         settings = obj.tetdeform
-        _labelled(layout, "Region", settings, "scale_group", (obj, "vertex_groups"))
+        panels.labelled(layout, "Region", settings, "scale_group", (obj, "vertex_groups"))
         layout.column(align=True).prop(settings, "scale_factors")
-        _labelled(layout, "Axes", settings, "scale_axes")
+        panels.labelled(layout, "Axes", settings, "scale_axes")
         if settings.scale_axes == 'CONTROL':
-            _labelled(layout, "Empty", settings, "scale_axes_object")
+            panels.labelled(layout, "Empty", settings, "scale_axes_object")
 
 
-class VIEW3D_PT_tetdeform_solve(_Sidebar, Panel):
+class VIEW3D_PT_tetdeform_solve(panels.Sidebar, Panel):
     bl_label = "Solve"
     bl_parent_id = "VIEW3D_PT_tetdeform"
 
@@ -175,12 +144,12 @@ class VIEW3D_PT_tetdeform_solve(_Sidebar, Panel):
                               depress=pure)
         toggle.data_path = "active_object.tetdeform.volume_stiffness"
         toggle.value = api.DEFAULT_VOLUME_STIFFNESS if pure else 0.0
-        _labelled(layout, "Result", settings, "result_shape_key")
+        panels.labelled(layout, "Result", settings, "result_shape_key")
         layout.prop(settings, "use_heat_map")
         layout.operator("object.tetdeform_solve", icon='PLAY')
 
 
-class VIEW3D_PT_tetdeform_advanced(_Sidebar, Panel):
+class VIEW3D_PT_tetdeform_advanced(panels.Sidebar, Panel):
     bl_label = "Advanced"
     bl_parent_id = "VIEW3D_PT_tetdeform_solve"
     bl_options = {'DEFAULT_CLOSED'}
@@ -188,14 +157,14 @@ class VIEW3D_PT_tetdeform_advanced(_Sidebar, Panel):
     def draw(self, context):
         layout = self.layout
         settings = context.active_object.tetdeform
-        _labelled(layout, "Solver", settings, "solver_mode")
+        panels.labelled(layout, "Solver", settings, "solver_mode")
         column = layout.column(align=True)
         column.prop(settings, "max_iterations")
         column.prop(settings, "gradient_tolerance")
         column.prop(settings, "time_limit")
 
 
-class VIEW3D_PT_tetdeform_stats(_Sidebar, Panel):
+class VIEW3D_PT_tetdeform_stats(panels.Sidebar, Panel):
     bl_label = "Last Solve"
     bl_parent_id = "VIEW3D_PT_tetdeform_solve"
 
@@ -209,7 +178,7 @@ class VIEW3D_PT_tetdeform_stats(_Sidebar, Panel):
         if s.stat_warning:
             column = layout.column(align=True)
             column.alert = True
-            _message(column, s.stat_warning, 'ERROR')
+            panels.message(column, s.stat_warning, 'ERROR')
         rows = (("Status", s.stat_status.replace("_", " ")),
                 ("Iterations", f"{s.stat_iterations} in {s.stat_seconds:.3f} s"),
                 ("Volume ratio", f"{s.stat_volume_ratio:.5f}"),

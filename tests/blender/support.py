@@ -25,6 +25,9 @@ addon = scene.enable_addon()
 if not os.path.realpath(addon.__file__).startswith(os.path.join(REPO, "addon", "tetdeform")):
     raise RuntimeError(f"tetdeform was loaded from {addon.__file__}, not from {REPO}/addon")
 helpers, operators = addon.helpers, addon.operators
+# The floor every workflow stands on (addon/tetdeform/{common,stored_bind,gathering,results}.py).
+common, gathering, results = addon.common, addon.gathering, addon.results
+stored_bind = addon.stored_bind
 
 
 def expect_error(operator, fragment, **kwargs):

@@ -14,7 +14,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import support  # noqa: E402
-from support import addon, check, expect_error, operators, positions, scene  # noqa: E402
+from support import addon, check, expect_error, gathering, positions, results, scene  # noqa: E402
 
 FRAMES = list(range(1, 25))
 animation_io, bake = addon.animation_io, addon.bake
@@ -39,10 +39,10 @@ def reference_frames(bar, frames_=FRAMES):
     frames, previous = [], None
     for frame in frames_:
         bpy.context.scene.frame_set(frame)
-        result = operators.gather(bar, start=previous).solve()
+        result = gathering.gather(bar, start=previous).solve()
         assert result.ok and result.stats["inverted"] == 0, result.stats
         check_flip_free(result)
-        frames.append(operators.result_object_points(bar, result))
+        frames.append(results.result_object_points(bar, result))
         previous = result
     print(f"  ok, {len(frames)} reference frames solved, each flip-free")
     bpy.context.scene.frame_set(1)

@@ -61,7 +61,7 @@ def several_objects():
     check(helpers.bind_summary(ball)[0] == 'VOXEL_CAGE' and
           helpers.bind_summary(bar)[0] == 'TETRAHEDRALIZE', "each with its own Bind mode")
     for obj in (bar, ball):
-        check(support.addon.operators.bind_problem(obj) is None, f"'{obj.name}' binds are usable")
+        check(support.addon.stored_bind.bind_problem(obj) is None, f"'{obj.name}' binds are usable")
     alone = helpers.bind_summary(ball)[1]
     select(ball)
     bind()

@@ -7,14 +7,14 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from support import check, operators, positions, scene  # noqa: E402
+from support import check, common, gathering, positions, results, scene  # noqa: E402
 
 
 def cancelled_job():
     scene.clear_scene()
     bar, _empty = scene.bar_scene(degrees=90)
     rest = positions(bar)
-    job = operators.SolveJob(operators.gather(bar))
+    job = results.SolveJob(gathering.gather(bar))
     job.start()
     spins = 0
     while job.iteration < 1 and not job.done:  # Python keeps running meanwhile: GIL released
@@ -27,8 +27,8 @@ def cancelled_job():
     check(not result.ok and np.array_equal(result.positions, job.problem.start),
           "a cancelled result is the start shape")
     try:
-        operators.apply_result(bar, job.problem, result)
-    except operators.UserError as error:
+        results.apply_result(bar, job.problem, result)
+    except common.UserError as error:
         check("cancelled" in str(error), f"applying it is refused: {error}")
     else:
         raise AssertionError("a cancelled result was applied")
@@ -38,11 +38,11 @@ def cancelled_job():
 
 
 def finished_job(bar):
-    job = operators.SolveJob(operators.gather(bar))
+    job = results.SolveJob(gathering.gather(bar))
     job.start()
     while not job.done:
         time.sleep(0.01)
-    operators.apply_result(bar, job.problem, job.outcome())
+    results.apply_result(bar, job.problem, job.outcome())
     check("TetDeform" in bar.data.shape_keys.key_blocks, "an uncancelled job's result is applied")
 
 

@@ -11,7 +11,7 @@ from mathutils import Matrix, Vector
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import support  # noqa: E402
-from support import check, expect_error, positions, scene  # noqa: E402
+from support import check, expect_error, positions, scene, stored_bind  # noqa: E402
 
 helpers, operators = support.helpers, support.operators
 solve, bind = bpy.ops.object.tetdeform_solve, bpy.ops.object.tetdeform_bind
@@ -113,7 +113,7 @@ def non_finite():
     expect_error(solve, "Vertex 100")
     check(not bar.data.shape_keys or "TetDeform" not in bar.data.shape_keys.key_blocks,
           "no result key was written")
-    problem = operators.bind_problem_cached(bar)
+    problem = stored_bind.bind_problem_cached(bar)
     check(problem is not None and "Vertex 100" in problem, "the panel names the vertex too")
     expect_error(bind, "Vertex 100")
 
@@ -122,12 +122,12 @@ def stale_in_panel():
     print("defects 4: the panel says the bind is stale when vertices moved (same count)")
     scene.clear_scene()
     bar, _empty = make_bar("Stale", (1.0, 1.0, 4.0))
-    check(operators.bind_problem_cached(bar) is None, "a fresh bind is not stale")
+    check(stored_bind.bind_problem_cached(bar) is None, "a fresh bind is not stale")
     bar.data.vertices[3].co.z += 0.05
-    problem = operators.bind_problem_cached(bar)
+    problem = stored_bind.bind_problem_cached(bar)
     check(problem is not None and "stale" in problem, "a moved vertex makes it stale")
     bar.data.vertices[3].co.z -= 0.05
-    check(operators.bind_problem_cached(bar) is None, "moved back, it is fresh again")
+    check(stored_bind.bind_problem_cached(bar) is None, "moved back, it is fresh again")
 
 
 def mirrored_control():

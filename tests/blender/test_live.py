@@ -145,7 +145,7 @@ def refusals():
     try:
         live.LiveSession(bar)
         raise AssertionError("a missing anchor group was accepted")
-    except support.operators.UserError as error:
+    except support.common.UserError as error:
         check("Missing" in str(error), f"refused: {error}")
     bar.tetdeform.anchor_group = "Bottom"
     session = live.LiveSession(bar)
@@ -153,7 +153,7 @@ def refusals():
     try:
         session.update(0.025)
         raise AssertionError("a deleted control was accepted")
-    except support.operators.UserError as error:
+    except support.common.UserError as error:
         check("control" in str(error).lower(), f"refused: {error}")
     support.expect_error(bpy.ops.object.tetdeform_live, "needs a window")
 

@@ -16,7 +16,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import support  # noqa: E402
-from support import addon, check, expect_error, operators, positions, scene  # noqa: E402
+from support import addon, check, common, expect_error, positions, scene, stored_bind  # noqa: E402
 
 animation_io, morph = addon.animation_io, addon.morph
 NAME = morph.DEFAULT_NAME
@@ -40,8 +40,8 @@ def set_targets(obj, names, inbetweens, tolerance=0.0):
 def reference(obj, shapes, inbetweens, anchors=None, outcome_too=False):
     """The morph solved here with obj's settings: per sample the object-space points, every
     sample flip-free (with outcome_too also the MorphOutcome and the solve's frame)."""
-    tet_mesh, embedding, _rest = operators.load_current_bind(obj)
-    frame = operators._solve_frame(obj)
+    tet_mesh, embedding, _rest = stored_bind.load_current_bind(obj)
+    frame = common.solve_frame(obj)
     mesh = frame.tet_mesh(tet_mesh)
     settings = obj.tetdeform_morph
     problem = morph.MorphProblem(mesh, embedding, [frame.points(p) for p in shapes], anchors,

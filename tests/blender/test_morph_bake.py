@@ -16,7 +16,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import support  # noqa: E402
-from support import addon, check, expect_error, operators, positions, scene  # noqa: E402
+from support import addon, check, common, expect_error, positions, scene, stored_bind  # noqa: E402
 
 animation_io, morph, morph_bake, shapes = (addon.animation_io, addon.morph, addon.morph_bake,
                                            addon.shapes)
@@ -84,8 +84,8 @@ class Reference:
     (mesh bind: td.compatible_state), td.morph_sequence at the sorted distinct values."""
 
     def __init__(self, bar, twist):
-        object_mesh, _embedding, self.rest = operators.load_current_bind(bar)
-        self.frame = operators._solve_frame(bar)
+        object_mesh, _embedding, self.rest = stored_bind.load_current_bind(bar)
+        self.frame = common.solve_frame(bar)
         self.mesh = self.frame.tet_mesh(object_mesh)
         twisted, _ = shapes.tet_state(self.mesh, None, self.frame.points(positions(bar, twist)),
                                       "the twist")

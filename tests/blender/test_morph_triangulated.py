@@ -82,7 +82,7 @@ def main():
     check(not animation_io.owned_keys(bar, bar.tetdeform_morph.name), "no keys were made")
 
     scene.bind(bar, 'TETRAHEDRALIZE')
-    tet_mesh, _embedding, _rest = addon.operators.load_current_bind(bar)
+    tet_mesh, _embedding, _rest = addon.stored_bind.load_current_bind(bar)
     check(tet_mesh.num_surface_vertices == 482 and tet_mesh.num_vertices > 482 + 40,
           "Bind adds interior vertices across the bar")
     for degrees, key in twists.items():

@@ -12,7 +12,7 @@ from mathutils import Matrix
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import support  # noqa: E402
-from support import addon, check, expect_error, operators, positions, scene  # noqa: E402
+from support import addon, check, expect_error, gathering, positions, scene  # noqa: E402
 
 
 def bar(name):
@@ -77,14 +77,15 @@ def default_keeps_volume():
 def region_volumes(obj, weights):
     """(region volume ratio, rest volume ratio) of the result key: tets all of whose vertices
     have weight 1, and weight 0."""
-    problem = operators.gather(obj)
+    problem = gathering.gather(obj)
     mesh = problem.mesh
     on_tets = addon.regions.tet_vertex_weights(mesh, weights)[mesh.tets]
     # The key holds the surface only: the same solve again gives the whole tet state.
     result = problem.solve()
     X = result.positions
-    check(np.abs(operators.result_object_points(obj, result) - positions(obj, "TetDeform")).max()
-          < 1e-5, "the key is that solve's surface")
+    surface = support.results.result_object_points(obj, result)
+    check(np.abs(surface - positions(obj, "TetDeform")).max() < 1e-5,
+          "the key is that solve's surface")
 
     def volume(P, tets):
         a, b, c, d = (P[tets[:, k]] for k in range(4))

@@ -195,8 +195,8 @@ def steps():
     yield 0.2
     last = bpy.context.window_manager.operators[-1].bl_idname
     check(last == "OBJECT_OT_tetdeform_live", f"the last registered operator is {last}")
-    fresh = addon.operators.gather(bar).solve()
-    solved = addon.operators.result_object_points(bar, fresh)
+    fresh = addon.gathering.gather(bar).solve()
+    solved = addon.results.result_object_points(bar, fresh)
     diagonal = np.linalg.norm(np.ptp(rest, axis=0))
     difference = np.abs(positions(bar, "TetDeform") - solved).max() / diagonal
     check(difference <= 1e-6, f"the key equals a fresh solve ({difference:.2e} of the diagonal)")
