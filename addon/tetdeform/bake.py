@@ -83,9 +83,10 @@ def resolve_output(settings, frames, vertices):
 
 
 def remove_bake(obj, prefix):
-    """Removes what a bake with this prefix wrote: its frame keys (and their F-curves) and its
-    Mesh Cache modifier. The object's other keys, modifiers and the mesh stay."""
-    animation_io.remove_keys(obj, animation_io.owned_keys(obj, prefix))
+    """Removes what a bake with this prefix wrote: its frame keys (and their F-curves, those of
+    keys deleted by hand too) and its Mesh Cache modifier. The object's other keys, modifiers
+    and the mesh stay."""
+    animation_io.remove_owned(obj, prefix)
     animation_io.remove_modifier(obj, prefix, 'MESH_CACHE')
 
 

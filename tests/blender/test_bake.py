@@ -1,7 +1,8 @@
 """Bake Handles: a 24-frame Empty animation of the bar baked to keyed shape keys and to a PC2
 point cache played by a Mesh Cache modifier. At every frame the evaluated mesh is the frame's
 solve (each from the frame before, 0 inverted tets); rebaking replaces the bake and leaves the
-user's keys and the mesh alone; a frame that cannot be reached stops the bake and keeps the
+user's keys and the mesh alone, and Clear Bake leaves no F-curve of it even after a frame key
+was deleted by hand; a frame that cannot be reached stops the bake and keeps the
 frames before it; the bake survives saving and reloading; Suzanne in a voxel cage bakes too.
 Two bars selected bake in one press, each with its own settings, frame for frame as each baked
 alone; a set-up error on one refuses both, a frame one cannot reach stops that one only."""
@@ -101,6 +102,24 @@ def rebake_replaces(bar, reference):
     check("Mine" in keys.key_blocks and 'key_blocks["Mine"].value' in paths,
           "the user's key and its F-curve are still there")
     check_playback(bar, reference, "rebaked keys")
+
+
+def clear_after_a_key_deleted_by_hand(bar, reference):
+    print("bake: Clear Bake after a frame key was deleted by hand leaves no F-curve of the bake")
+    keys = bar.data.shape_keys
+    name = "TetDeform Bake 0012"
+    bar.shape_key_remove(keys.key_blocks[name])
+    path = f'key_blocks["{name}"].value'
+    left = any(c.data_path == path for c in scene.fcurves(keys))
+    print(f"  the deleted key's F-curve {'is left' if left else 'went with it'} on Blender "
+          f"{bpy.app.version_string}")
+    scene.activate(bar)
+    bpy.ops.object.tetdeform_bake_clear()
+    paths = [c.data_path for c in scene.fcurves(keys)]
+    check(paths == ['key_blocks["Mine"].value'],
+          f"only the user's own F-curve is left ({len(paths)} F-curves)")
+    bpy.ops.object.tetdeform_bake()
+    check_playback(bar, reference, "keys baked again")
 
 
 def bake_to_point_cache(bar, rest, reference):
@@ -314,6 +333,7 @@ rest = positions(bar)
 reference = reference_frames(bar)
 bake_to_keys(bar, rest, reference)
 rebake_replaces(bar, reference)
+clear_after_a_key_deleted_by_hand(bar, reference)
 bake_to_point_cache(bar, rest, reference)
 bar = save_reload(reference)
 cancelled(bar)
