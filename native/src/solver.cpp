@@ -494,8 +494,11 @@ SolveResult Session::State::run(double limit, Clock::time_point t0, bool at_leas
           return true;
         });
     if (used_exact) ++res.exact_iterations;
+    // stableNorm rather than std::hypot, which is the one symbol that would need glibc 2.35
+    // (docs/addon.md, "glibc"); both scale against overflow.
     const double gnorm =
-        nw ? std::hypot(system->gradientNorm(g), blend.gradient.norm()) : system->gradientNorm(g);
+        nw ? Eigen::Vector2d(system->gradientNorm(g), blend.gradient.norm()).stableNorm()
+           : system->gradientNorm(g);
     if (reached) {
       if (g_ref < 0) g_ref = std::max(gnorm, 1e-300);
       if (gnorm <= opt.gradient_tolerance * g_ref) {
