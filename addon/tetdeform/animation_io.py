@@ -10,7 +10,7 @@ import time
 import bpy
 import numpy as np
 
-from . import common, helpers
+from . import common
 from .common import UserError
 
 _CONSTANT = 0  # index of 'CONSTANT' in Keyframe.interpolation (foreach_set takes the index)
@@ -527,8 +527,7 @@ class ModalJobs:
             bpy.ops.object.mode_set(mode='OBJECT')
         if not self.several_objects:
             return self.run_class(context, obj)
-        objects = [obj] + [other for other in context.selected_objects if other != obj
-                           and helpers.is_mesh_object(other) and self.run_class.applies(other)]
+        objects = common.selected_meshes(context, self.run_class.applies)
         runs = []
         for other in objects:
             try:

@@ -293,7 +293,7 @@ def read_frames(scene, runs):
     one go without returning to Blender's event loop are evaluated but never drawn: drawing the
     viewport at every frame made the button's bake 9x slower than the same bake headless. The
     runs' previous bakes are switched off meanwhile (see _pause_bake). The window is frozen while
-it reads: each run's read_seconds says how long."""
+    it reads: each run's read_seconds says how long."""
     started = time.perf_counter()
     original = (scene.frame_current, scene.frame_subframe)
     paused = [(run, _pause_bake(run.object(), run.prefix)) for run in runs]

@@ -14,7 +14,8 @@ from .common import UserError
 
 # A cage leaving more than this fraction of the vertices outside is refused at bind.
 _MAX_OUTSIDE = 0.25
-_KINDS = {'TETRAHEDRALIZE': "mesh", 'VOXEL_CAGE': "voxel cage", 'CAGE_OBJECT': "cage object"}
+# What each Bind mode is called in reports and in the panel.
+KIND_LABELS = {'TETRAHEDRALIZE': "mesh", 'VOXEL_CAGE': "voxel cage", 'CAGE_OBJECT': "cage object"}
 
 
 # --- what a bind costs ----------------------------------------------------------------------
@@ -250,7 +251,7 @@ def store(obj, bind_input, built):
     tet_mesh, embedding = built
     helpers.store_bind(obj, bind_input.mode, tet_mesh, embedding)
     reports = [('INFO', f"Bound '{obj.name}': {tet_mesh.num_tets} tets, "
-                        f"{tet_mesh.num_vertices} tet vertices ({_KINDS[bind_input.mode]})")]
+                        f"{tet_mesh.num_vertices} tet vertices ({KIND_LABELS[bind_input.mode]})")]
     if embedding is not None and embedding.outside:
         reports.append(('WARNING', f"{embedding.outside} of the {embedding.num_points} vertices "
                                    f"of '{obj.name}' are outside the cage and follow it by "
@@ -369,9 +370,8 @@ class OBJECT_OT_tetdeform_bind(animation_io.ModalJobs, common.MeshOperator, Oper
     bl_options = {'REGISTER', 'UNDO'}
 
     def make_run(self, context):
-        active = context.active_object
-        objects = [active] + [o for o in context.selected_objects
-                              if o != active and helpers.is_mesh_object(o)]
+        objects = common.selected_meshes(context)
+        active = objects[0]
         # A selected Cage Object of another is the cage it is deformed by, not a mesh to bind.
         cages = {o.tetdeform.cage_object for o in objects if o.tetdeform.bind_mode == 'CAGE_OBJECT'}
         with common.object_mode(context):  # Edit-mode changes reach the mesh only then

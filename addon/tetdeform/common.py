@@ -54,6 +54,14 @@ def mesh_object(context):
     return checked_mesh_object(context.active_object)
 
 
+def selected_meshes(context, applies=lambda obj: True):
+    """The active object, then the other selected mesh objects that applies(obj) accepts: what
+    an operator on every selected object runs on, in that order."""
+    active = context.active_object
+    return [active] + [obj for obj in context.selected_objects
+                       if obj != active and helpers.is_mesh_object(obj) and applies(obj)]
+
+
 def checked_mesh_object(obj):
     """obj, refused unless it is a mesh object of its own mesh."""
     if not helpers.is_mesh_object(obj):

@@ -6,8 +6,6 @@ from bpy.types import Panel, UIList
 
 from . import animation_io, api, binding, helpers, panels, stored_bind
 
-_KIND_LABELS = {'TETRAHEDRALIZE': "mesh", 'VOXEL_CAGE': "voxel cage", 'CAGE_OBJECT': "cage object"}
-
 
 class OBJECT_UL_tetdeform_handles(UIList):
     def draw_item(self, _context, layout, _data, item, _icon, _active_data, _active_prop, _index):
@@ -40,7 +38,7 @@ class VIEW3D_PT_tetdeform(panels.Sidebar, Panel):
             panels.message(column, problem, 'BLANK1')
             return
         kind, tets, _count = helpers.bind_summary(obj)
-        self.layout.label(text=f"Bound: {tets} tets ({_KIND_LABELS[kind]})", icon='LINKED')
+        self.layout.label(text=f"Bound: {tets} tets ({binding.KIND_LABELS[kind]})", icon='LINKED')
         if obj.data.users > 1:
             column = self.layout.column(align=True)
             column.alert = True
