@@ -280,7 +280,7 @@ class FrameChain:
             if not result.ok:
                 self.stopped = _unreached(frame, result)
                 break
-            points = problem.solve_frame.object_points(result.points[:self.vertex_count])
+            points = results.key_points(problem, result.points[:self.vertex_count])
             self.points.append(points.astype(np.float32))
             self.stats.append(result.stats)
             previous = result

@@ -4,7 +4,7 @@ their motion relative to the object, weights, a shape key), a scale region and t
 examples, in the solve frame; every problem as a UserError."""
 import numpy as np
 
-from . import api, common, example_poses, helpers, regions, stored_bind
+from . import api, common, example_poses, helpers, regions, skinning, stored_bind
 from .common import UserError
 
 
@@ -24,6 +24,19 @@ class Reads:
 
     def group(self, obj, name, role):
         return common.group_members(obj, name, role)
+
+    def weights(self, obj):
+        return skinning.Weights(obj)
+
+    def skin(self, obj):
+        """obj's skinning.Skin at the current pose, or None without Armature modifiers."""
+        try:
+            if not skinning.armature_modifiers(obj):
+                return None
+            return skinning.skin(obj, self.weights(obj))
+        except ValueError as error:
+            message = str(error)
+            raise UserError(message[:1].upper() + message[1:]) from None
 
 
 class CachedReads(Reads):
@@ -51,6 +64,11 @@ class CachedReads(Reads):
     def group(self, obj, name, role):
         return self._once(("group", obj.as_pointer(), name),
                           lambda: super(CachedReads, self).group(obj, name, role))
+
+    def weights(self, obj):
+        """The vertex weights, read once: the pose changes from frame to frame, they do not."""
+        return self._once(("weights", obj.as_pointer()),
+                          lambda: super(CachedReads, self).weights(obj))
 
 
 def control_motion(obj, handle):
@@ -157,6 +175,31 @@ def _scale_region(obj, frame, mesh, embedding, reads):
                             frame=_scale_axes(obj, frame))
 
 
+def constraint_groups(obj, frame, rest, reads, skin):
+    """(anchors or None, handle names, groups, targets in the solve frame) of obj's settings at
+    the current frame. Under Armature modifiers (skin, a skinning.Skin) the solve is of what
+    shows: the anchors are held where the armature shows them (a group of position targets,
+    after the shape-key handle) and the shape-key handle's targets are shown through it."""
+    settings = obj.tetdeform
+    anchors = None
+    if settings.anchor_group:
+        members, weights = reads.group(obj, settings.anchor_group, "anchor")
+        anchors = members[weights >= common.ANCHOR_WEIGHT]
+    names, groups, targets = object_handles(obj, frame, rest, reads)
+    if settings.handle_shape_key:
+        vertices, positions = _shape_key_handles(obj, rest)
+        names.append(f"the shape key '{settings.handle_shape_key}'")
+        groups.append(vertices)
+        shown = positions if skin is None else skin.apply(positions, vertices)
+        targets.append(frame.points(shown))
+    if skin is not None and anchors is not None and len(anchors):
+        names.append(f"the anchors '{settings.anchor_group}'")
+        groups.append(anchors)
+        targets.append(frame.points(skin.apply(rest[anchors], anchors)))
+        anchors = None
+    return anchors, names, groups, targets
+
+
 def _check_result_key(obj):
     name = obj.tetdeform.result_shape_key
     keys = obj.data.shape_keys
@@ -183,9 +226,10 @@ class SolveInputs:
     Deformation from any start, and touches no bpy data: a bake reads every frame's inputs
     first and builds and solves the frames on a worker thread."""
 
-    def __init__(self, mesh, frame, names, arguments, example_labels):
+    def __init__(self, mesh, frame, names, arguments, example_labels, skin):
         self.mesh, self.frame, self.names = mesh, frame, names
         self.arguments, self.example_labels = arguments, example_labels
+        self.skin = skin
 
     def problem(self, start=None):
         """The api.Deformation, warm-started from start (the DeformResult of an earlier solve
@@ -200,6 +244,7 @@ class SolveInputs:
             raise UserError(message[:1].upper() + message[1:]) from None
         problem.solve_frame = self.frame
         problem.example_labels = self.example_labels
+        problem.skin = self.skin  # what results.key_points inverts
         return problem
 
 
@@ -213,16 +258,8 @@ def gather_inputs(obj, reads=None):
     object_mesh, embedding, rest = reads.bind(obj)
     frame = common.solve_frame(obj)
     mesh = reads.solve_mesh(obj, frame, object_mesh)
-    anchors = None
-    if settings.anchor_group:
-        members, weights = reads.group(obj, settings.anchor_group, "anchor")
-        anchors = members[weights >= common.ANCHOR_WEIGHT]
-    names, groups, targets = object_handles(obj, frame, rest, reads)
-    if settings.handle_shape_key:
-        vertices, positions = _shape_key_handles(obj, rest)
-        names.append(f"the shape key '{settings.handle_shape_key}'")
-        groups.append(vertices)
-        targets.append(frame.points(positions))
+    skin = reads.skin(obj)
+    anchors, names, groups, targets = constraint_groups(obj, frame, rest, reads, skin)
     tet_scale = (_scale_region(obj, frame, mesh, embedding, reads) if settings.scale_group
                  else None)
     if not groups and tet_scale is None:
@@ -240,7 +277,7 @@ def gather_inputs(obj, reads=None):
                      mode=settings.solver_mode, max_iterations=settings.max_iterations,
                      gradient_tolerance=settings.gradient_tolerance,
                      time_limit_seconds=settings.time_limit)
-    return SolveInputs(mesh, frame, names, arguments, example_labels)
+    return SolveInputs(mesh, frame, names, arguments, example_labels, skin)
 
 
 def gather(obj, start=None, reads=None):

@@ -6,7 +6,7 @@ import zlib
 import numpy as np
 from mathutils import Matrix, Quaternion, Vector
 
-from . import api
+from . import api, skinning
 
 # The bind lives in an ID property on the object, so it is saved in the .blend file and goes
 # with the object when it is copied or appended. The leading underscore keeps it out of the
@@ -201,7 +201,13 @@ def handle_transform(obj, handle):
     """The control's motion since bind relative to obj, as a 4x4 transform (numpy) of obj's
     local space: O_now^-1 C_now C_bind^-1 O_bind, with C the control's and O the object's world
     matrices. A control that moves along with the object (parented to it, or both moved by their
-    rig) moves no handle, as for a Hook."""
+    rig) moves no handle, as for a Hook. A bone of an armature that deforms obj through an
+    Armature modifier moves it as that modifier moves the vertices weighted to the bone alone,
+    from the armature's rest pose (the pose obj's rest shape is in), whatever pose it was picked
+    in."""
+    control = handle.control
+    if handle.bone and control.type == 'ARMATURE' and skinning.deforms(obj, control):
+        return skinning.bone_motion(obj, control, handle.bone)
     motion = control_matrix(handle) @ handle.bind_matrix.inverted()
     return np.array(obj.matrix_world.inverted() @ motion @ _bind_object_matrix(obj, handle))
 

@@ -72,10 +72,17 @@ class LiveSession:
         return obj
 
     def _current_targets(self, obj):
-        _names, _groups, transforms = gathering.object_handles(
-            obj, self.problem.solve_frame, self._reads.bind(obj)[2], self._reads)
-        if self._key_group:
-            transforms.append(None)
+        frame, rest = self.problem.solve_frame, self._reads.bind(obj)[2]
+        if self.problem.skin is not None:
+            # Under Armature modifiers the anchors and the shape-key handle move with the pose,
+            # and the key written next is the corrective of the current pose.
+            self.problem.skin = self._reads.skin(obj)
+            transforms = gathering.constraint_groups(obj, frame, rest, self._reads,
+                                                     self.problem.skin)[3]
+        else:
+            transforms = gathering.object_handles(obj, frame, rest, self._reads)[2]
+            if self._key_group:
+                transforms.append(None)
         if len(transforms) != len(self._targets):
             raise UserError("The handles changed during Live: leave Live and start "
                             "it again")
@@ -117,8 +124,11 @@ class LiveSession:
 
     def _write(self, obj):
         points = self.session.points(out=self._points)
-        np.matmul(points[:len(self._object)], self._to_object, out=self._object,
-                  casting='same_kind')
+        if self.problem.skin is not None:
+            self._object[...] = results.key_points(self.problem, points[:len(self._object)])
+        else:
+            np.matmul(points[:len(self._object)], self._to_object, out=self._object,
+                      casting='same_kind')
         helpers.write_shape_key(obj, obj.tetdeform.result_shape_key, self._object)
 
     def _write_settled(self, obj):

@@ -67,11 +67,18 @@ def store_stats(settings, stats):
     settings.stat_warning = result_warning(stats)
 
 
+def key_points(problem, points):
+    """(#V, 3) object-space shape-key positions of the object's vertices from their points
+    (#V, 3) solved in the solve frame: under Armature modifiers (problem.skin) the corrective
+    that they show as those points."""
+    positions = problem.solve_frame.object_points(points)
+    return positions if problem.skin is None else problem.skin.invert(positions)
+
+
 def result_object_points(obj, result):
     """(#V, 3) object-space positions of obj's vertices in an accepted result: what a shape key
     holds."""
-    count = len(obj.data.vertices)
-    return result.problem.solve_frame.object_points(result.points[:count])
+    return key_points(result.problem, result.points[:len(obj.data.vertices)])
 
 
 def apply_result(obj, problem, result):

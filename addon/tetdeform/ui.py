@@ -4,7 +4,7 @@ each workflow has its own panel in its module, and panels.py holds what they all
 import bpy
 from bpy.types import Panel, UIList
 
-from . import animation_io, api, binding, helpers, panels, stored_bind
+from . import animation_io, api, binding, helpers, panels, skinning, stored_bind
 
 
 class OBJECT_UL_tetdeform_handles(UIList):
@@ -125,6 +125,22 @@ class VIEW3D_PT_tetdeform_scale(panels.Sidebar, Panel):
             panels.labelled(layout, "Empty", settings, "scale_axes_object")
 
 
+def _draw_corrective(layout, obj):
+    """Says that the result will be a corrective under the object's Armature modifiers, or why
+    it cannot be, before Solve is pressed."""
+    try:
+        armatures = skinning.armature_modifiers(obj)
+    except ValueError as error:
+        column = layout.column(align=True)
+        column.alert = True
+        message = str(error)
+        panels.message(column, message[:1].upper() + message[1:], 'ERROR')
+        return
+    if armatures:
+        names = ", ".join(f"'{m.name}'" for m in armatures)
+        layout.label(text=f"A corrective under {names}", icon='ARMATURE_DATA')
+
+
 class VIEW3D_PT_tetdeform_solve(panels.Sidebar, Panel):
     bl_label = "Solve"
     bl_parent_id = "VIEW3D_PT_tetdeform"
@@ -144,6 +160,7 @@ class VIEW3D_PT_tetdeform_solve(panels.Sidebar, Panel):
         toggle.value = api.DEFAULT_VOLUME_STIFFNESS if pure else 0.0
         panels.labelled(layout, "Result", settings, "result_shape_key")
         layout.prop(settings, "use_heat_map")
+        _draw_corrective(layout, context.active_object)
         layout.operator("object.tetdeform_solve", icon='PLAY')
 
 

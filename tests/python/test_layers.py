@@ -15,7 +15,7 @@ FLOORS = [
     ["mesher"],
     ["api.loader", "api.validate", "api.mesh", "api.embedding", "api.meshing", "api.learning",
      "api.deform", "api.session", "api.morph", "api.transfer", "api.meshik", "api"],
-    ["helpers", "regions"],
+    ["skinning", "helpers", "regions"],
     # the shared floor: what every workflow stands on; it imports no workflow
     ["common", "stored_bind", "shapes", "example_poses", "gathering", "results", "panels",
      "animation_io"],
