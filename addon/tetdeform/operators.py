@@ -8,7 +8,7 @@ from bpy.props import BoolProperty, FloatVectorProperty, IntVectorProperty
 from bpy.types import Operator
 from mathutils import Matrix, Vector
 
-from . import api, common, gathering, helpers, results
+from . import api, common, gathering, helpers, results, skinning
 from .common import UserError
 
 
@@ -103,8 +103,15 @@ class OBJECT_OT_tetdeform_handle_rest(common.MeshOperator, Operator):
                 settings.handles[settings.active_handle].control is None:
             self.report({'ERROR'}, "Pick a handle with a control first")
             return {'CANCELLED'}
+        handle = settings.handles[settings.active_handle]
+        if handle.bone and skinning.deforms(context.active_object, handle.control):
+            self.report({'ERROR'}, f"'{handle.control.name}' deforms this mesh through its "
+                                   "Armature modifier, so its bones move handles from the "
+                                   "armature's rest pose (Pose Mode > Pose > Clear Transform "
+                                   "to see it)")
+            return {'CANCELLED'}
         try:
-            helpers.record_rest(settings.handles[settings.active_handle])
+            helpers.record_rest(handle)
         except KeyError as error:
             self.report({'ERROR'}, f"The armature has no bone {error}: pick one of its bones")
             return {'CANCELLED'}

@@ -102,6 +102,8 @@ def solve_corrective():
     check_flip_free_shown(body)
     moved = float(np.linalg.norm(shown(body) - before, axis=1).max())
     check(moved > 1e-3, f"the corrective changes what shows (by up to {moved:.3f})")
+    scene.activate(body)
+    expect_error(bpy.ops.object.tetdeform_handle_rest, "armature's rest pose")
     character.pose(armature, "Lower", 0)
     members, expected = where_the_bone_puts(body, "Hand")
     check(np.allclose(expected, rest[members]), "at rest the bone puts the hand at rest")
