@@ -239,6 +239,12 @@ def skin(obj, weights=None):
     maps = np.broadcast_to(np.eye(4), (weights.count, 4, 4)).copy()
     for modifier in modifiers:
         maps = _homogeneous(_modifier_maps(obj, modifier, weights)) @ maps
+    det = np.linalg.det(maps[:, :3, :3])
+    if not (np.abs(det) > 1e-12).all():
+        vertex = int(np.argmin(np.abs(det)))
+        raise ValueError(f"the Armature modifiers of '{obj.name}' flatten vertex {vertex} (a "
+                         "bone scaled to zero?), so no shape key can show the result there: "
+                         "give the bones a scale")
     return Skin(maps[:, :3])
 
 

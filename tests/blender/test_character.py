@@ -190,6 +190,13 @@ def refusals():
     check_shows_the_solve(body, "then without Subdivision")
     body.modifiers[0].use_bone_envelopes = True
     expect_error(bpy.ops.object.tetdeform_solve, "Bone Envelopes")
+    body.modifiers[0].use_bone_envelopes = False
+    armature.pose.bones["Lower"].scale = (0.0, 1.0, 1.0)
+    bpy.context.view_layer.update()
+    key = positions(body, body.tetdeform.result_shape_key).copy()
+    expect_error(bpy.ops.object.tetdeform_solve, "flatten vertex")
+    check(np.array_equal(positions(body, body.tetdeform.result_shape_key), key),
+          "the result key is unchanged")
 
 
 def main():
