@@ -2,7 +2,9 @@
 # The native library, its GoogleTest suites and the pytest suite under AddressSanitizer and
 # UndefinedBehaviorSanitizer: a second build in build-asan/ (-O1 -g1, below), its Python module
 # in build-asan/python/tetdeform beside a copy of the pure-Python package, and pytest run with
-# the ASan runtime preloaded into the interpreter. Any report fails the run. Every translation
+# the ASan runtime preloaded into the interpreter, without the cases marked numerical (the
+# slowest numerical repeats, whose code the quicker cases cross too: tests/python/conftest.py).
+# Any report fails the run. Every translation
 # unit is instrumented: with the tests' own code built without ASan, Eigen's aligned allocation
 # no longer matched across the two (a test freed a library matrix 16 bytes inside its block:
 # "attempting free on address which was not malloc()-ed").
@@ -30,10 +32,11 @@ export LSAN_OPTIONS="suppressions=$PWD/tests/sanitizers/lsan.supp"
 echo "== native tests under ASan + UBSan =="
 ASAN_OPTIONS="detect_leaks=1:abort_on_error=1" \
   ctest --test-dir build-asan --output-on-failure -j "$(nproc)"
-echo "== pytest against the ASan + UBSan module =="
+echo "== pytest against the ASan + UBSan module (without the slowest numerical cases) =="
 # CPython itself is not built with ASan: its own allocations are not checked for leaks. The
 # interpreter does not link libstdc++, so it is preloaded too: the ASan runtime must find the real
 # __cxa_throw at start-up to intercept C++ exceptions (pybind11 throws them).
 preload="$(g++ -print-file-name=libasan.so) $(g++ -print-file-name=libstdc++.so)"
 ASAN_OPTIONS="detect_leaks=0:abort_on_error=1" LD_PRELOAD="$preload" \
-  PYTHONPATH="$PWD/build-asan/python" "$PYTHON" -m pytest -q -p no:cacheprovider tests/python
+  PYTHONPATH="$PWD/build-asan/python" "$PYTHON" -m pytest -q -p no:cacheprovider -m "not numerical" \
+  tests/python

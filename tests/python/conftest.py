@@ -4,6 +4,15 @@ import pytest
 
 import tetdeform as td
 
+# The slowest numerical cases: their code paths cross the bindings in quicker cases too, so the
+# sanitizer run (scripts/test-sanitizers.sh) leaves them out with -m "not numerical".
+NUMERICAL = pytest.mark.numerical
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "numerical: a slow numerical case that the sanitizer run "
+                                       "leaves out (quicker cases cross the same code)")
+
 
 def bend_transform(length, degrees, width=1.0):
     """4x4 transform of a bar's top face (bar [0,w]^2 x [0,length]) bent along a circle whose

@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 import tetdeform as td
+from conftest import NUMERICAL
 
 
 def uv_sphere(segments, rings, radius=1.0):
@@ -35,7 +36,8 @@ def sphere_cage():
     return V, cage, td.embed(cage, V), np.argsort(V[:, 2], kind="stable")
 
 
-@pytest.mark.parametrize("points", [20, 100, 500])
+@pytest.mark.parametrize("points", [20, pytest.param(100, marks=NUMERICAL),
+                                    pytest.param(500, marks=NUMERICAL)])
 def test_cage_edit_with_many_points_keeps_the_coarse_grid(sphere_cage, points):
     # Item 16: with point rows CG ran block Jacobi alone (the coarse grid was switched off) and
     # the null space came from one dense SVD of all rows.

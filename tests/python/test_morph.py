@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import tetdeform as td
-from conftest import bend_transform
+from conftest import NUMERICAL, bend_transform
 from morph_peers import ArapInterpolation, face_turn, inverted, linear_blend, volume
 
 LENGTH = 12.0  # the slender bar of the native tests: 1 x 1 x 12, 3 x 3 x 36 cubes
@@ -156,6 +156,7 @@ def _summary(name, method, rows, v0, v1, degrees):
         r["inverted"] > 0 for r in rows), "volume_error": vol, "twist_error": tw}
 
 
+@NUMERICAL
 def test_twist_morphs_and_peers(slender, twisted):
     """LSD + continuation against the linear blend and ARAP interpolation on the same pairs."""
     mesh, bottom, top = slender

@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 import tetdeform as td
-from conftest import bend_transform
+from conftest import NUMERICAL, bend_transform
 from morph_peers import edge_matrices, inverted
 from test_morph import LENGTH, slender, twisted  # noqa: F401, F811 (fixtures, used as arguments)
 
@@ -139,6 +139,9 @@ def check_flip_free(mesh, m):
 MOTION = ([(f"twist {d}", n) for d in (180, 360, 720) for n in COUNTS] +
           [("bend 90 + twist 90", n) for n in (9, 41)] +
           [("chain rest, twist 180, bend 90", n) for n in (9, 21)])  # odd: 1 is a sample
+# Each kind of motion at its fewest samples is enough for the sanitizer run.
+MOTION = [pytest.param(case, n, marks=() if n == min(m for c, m in MOTION if c == case)
+                       else NUMERICAL) for case, n in MOTION]
 
 
 @pytest.mark.parametrize("anchored", [False, True], ids=["unanchored", "anchored"])
@@ -232,6 +235,7 @@ def scrub(mesh, m, reference, case, anchored, n=100):
 CROSSFADE = [("twist 360", False), ("twist 360", True), ("twist 720", False)]
 
 
+@NUMERICAL  # test_max_samples_caps_the_refinement crosses the refinement in a fifth the time
 @pytest.mark.parametrize("case,anchored", CROSSFADE)
 def test_crossfade_refinement_keeps_the_volume(slender, run, references, report, case, anchored):
     mesh = slender[0]
