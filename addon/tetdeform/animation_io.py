@@ -190,15 +190,10 @@ def new_fcurve(owner, data_path, group):
     return curve
 
 
-def property_values(id_data, name, frames):
-    """(values at frames, animated) of id_data's custom property `name`: its F-curve evaluated
-    at each frame, or its current value at every frame when no (unmuted) F-curve animates it.
-    No frame is set for it, so nothing else is evaluated."""
-    curves = fcurves(id_data)
-    curve = curves.find(property_path(name)) if curves is not None else None
-    if curve is None or curve.mute:
-        return np.full(len(frames), float(id_data[name])), False
-    return np.array([curve.evaluate(frame) for frame in frames], dtype=np.float64), True
+def evaluated_property(context, id_data, name):
+    """id_data's custom property `name` at the current frame as the animation system gives it
+    (its action, NLA strips and drivers alike): the evaluated copy's value."""
+    return float(id_data.evaluated_get(context.evaluated_depsgraph_get())[name])
 
 
 def key_frames(obj, names, frames):

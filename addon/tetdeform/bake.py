@@ -183,6 +183,11 @@ class FrameBake:
             raise UserError(f"'{self.object_name}' was deleted during the bake")
         return obj
 
+    @classmethod
+    def prepare(cls, context, runs):
+        """Has every run read its frames (read(frame)) in one pass over the frames."""
+        read_frames(context.scene, runs)
+
     def add_figures(self, iterations, seconds, min_det, inverted):
         self.iterations += iterations
         self.solve_seconds += seconds
@@ -289,11 +294,11 @@ class FrameChain:
 
 def read_frames(scene, runs):
     """Sets each frame of the runs' ranges once, in order, and has every run whose range holds
-    it read its inputs there (BakeRun.read); then the frame the user was at again. Frames set in
-    one go without returning to Blender's event loop are evaluated but never drawn: drawing the
-    viewport at every frame made the button's bake 9x slower than the same bake headless. The
-    runs' previous bakes are switched off meanwhile (see _pause_bake). The window is frozen while
-    it reads: each run's read_seconds says how long."""
+    it read there (run.read: Bake Handles' inputs, Bake Morph's slider); then the frame the user
+    was at again. Frames set in one go without returning to Blender's event loop are evaluated
+    but never drawn: drawing the viewport at every frame made the button's bake 9x slower than
+    the same bake headless. The runs' previous bakes are switched off meanwhile (see
+    _pause_bake). The window is frozen while it reads: each run's read_seconds says how long."""
     started = time.perf_counter()
     original = (scene.frame_current, scene.frame_subframe)
     paused = [(run, _pause_bake(run.object(), run.prefix)) for run in runs]
@@ -334,10 +339,6 @@ class BakeRun(FrameBake):
         """Whether a selected object is one to bake: bound or given handles."""
         return helpers.is_bound(obj) or len(obj.tetdeform.handles) > 0
 
-    @classmethod
-    def prepare(cls, context, runs):
-        read_frames(context.scene, runs)
-
     def read(self, frame):
         """Reads the inputs at frame (the scene's current one). An error at the first frame
         refuses the bake; at a later one, the bake stops there."""
@@ -357,7 +358,7 @@ class BakeRun(FrameBake):
     def next_job(self):
         if self._chain is not None:
             return None
-        if not self._inputs:  # not read along with other runs (read_frames)
+        if not self._inputs:  # not read along with other runs (prepare)
             self.prepare(self.context, [self])
         self._chain = FrameChain(self.frames, self._inputs, self._first,
                                  len(self.object().data.vertices))

@@ -1,7 +1,8 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Bake Morph: the morph solved exactly at the slider's value on every frame of a range, where
 the driven in-betweens only crossfade between solved samples (which shrinks whatever turns).
-The slider's F-curve is evaluated at each frame (no frame is set), the morph (morph.MorphRun's
+The slider's value is read at each frame as the animation system gives it (its action, NLA
+strips, drivers: bake.read_frames sets the frames), the morph (morph.MorphRun's
 shapes, bind and anchors) is solved at those values in one sequence, each from the one before,
 and the frames are written as Bake Handles writes them (bake.FrameBake): shape keys keyed one
 per frame, or a PC2 point cache played by a Mesh Cache modifier, named '<morph name> Bake'.
@@ -64,11 +65,21 @@ class MorphBakeRun(bake.FrameBake):
         self.morph = morph.MorphRun(context, obj)  # the shapes, bind and anchors, checked
         prefix = bake_prefix(self.name)
         super().__init__(context, obj, prefix, cache_stem=f"{obj.name} {prefix}")
-        values, self.animated = animation_io.property_values(obj, self.name, self.frames)
+        self.step = 1.0 / (obj.tetdeform_morph.inbetweens + 1)
+        self.values, self.rows = [], None
+
+    def read(self, frame):
+        """Reads the slider's value at frame (the scene's current one) as the animation system
+        gives it: its action, NLA strips and drivers alike."""
+        self.values.append(animation_io.evaluated_property(self.context, self.object(),
+                                                           self.name))
+
+    def _plan(self):
+        """The samples of the frames' values, once they are read."""
         # The drivers clamp the slider to 0..1 as well; 1 is the chain's last shape.
-        self.values = np.clip(values, 0.0, 1.0)
+        self.values = np.clip(self.values, 0.0, 1.0)
         s = self.values * (len(self.morph.labels) - 1)
-        samples = samples_for(s, 1.0 / (obj.tetdeform_morph.inbetweens + 1))
+        samples = samples_for(s, self.step)
         self.rows = np.searchsorted(samples, s)  # exact: the samples hold the values themselves
         self.morph.problem.samples = samples
         self.morph.problem.crossfade_tolerance = 0.0  # the frames' own values, exactly
@@ -79,10 +90,16 @@ class MorphBakeRun(bake.FrameBake):
         return obj.tetdeform_morph.name.strip() in obj.keys()
 
     def next_job(self):
+        if self.rows is None:
+            if not len(self.values):  # not read along with other runs (prepare)
+                self.prepare(self.context, [self])
+            self._plan()
         return self.morph.next_job()
 
     def progress(self):
         """Frames whose value is solved (the samples are solved in order)."""
+        if self.rows is None:
+            return 0
         return int(np.count_nonzero(self.rows < self.morph.progress()))
 
     def accept(self, outcome):
@@ -107,10 +124,10 @@ class MorphBakeRun(bake.FrameBake):
         reports = [('INFO', f"The morph '{self.name}' solved at {distinct} slider values "
                             f"({len(self.morph.problem.samples)} samples); its in-between keys "
                             "are muted while the bake plays (Clear Morph Bake turns them on)")]
-        if not self.animated:
+        if np.ptp(self.values) == 0:
             reports.append(('WARNING', f"The slider '{self.name}' is not animated: every frame "
-                                       f"shows it at {self.values[0]:.3g}. Key it, then bake "
-                                       "again"))
+                                       f"shows it at {self.values[0]:.3g}. Key it (or drive it, "
+                                       "or play it in the NLA), then bake again"))
         return reports
 
 
