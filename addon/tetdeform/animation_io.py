@@ -33,6 +33,43 @@ def owned_keys(obj, prefix):
     return [k.name for k in keys.key_blocks if pattern.fullmatch(k.name)]
 
 
+def _plays(animation, action, slot):
+    """Whether animation data plays action (on 4.4+ its slot `slot`), as its own action or in
+    an NLA strip."""
+    if animation is None:
+        return False
+    played = [animation] + [strip for track in animation.nla_tracks for strip in track.strips]
+    return any(p.action == action and (not SLOTTED_ACTIONS or p.action_slot == slot)
+               for p in played)
+
+
+def check_own_action(obj, prefix, names=()):
+    """Refuses to write the keyframes of obj's shape keys `names` or remove those of its keys
+    '<prefix> <number>' (what a bake or morph owns) when its shape keys' action (its slot, on
+    4.4+) also plays on the shape keys of another object that has keys of those names: the
+    keyframes would switch the other object's keys too."""
+    keys = obj.data.shape_keys
+    animation = keys.animation_data if keys is not None else None
+    if animation is None or animation.action is None:
+        return
+    action = animation.action
+    slot = animation.action_slot if SLOTTED_ACTIONS else None
+    curves, owned = fcurves(keys), _value_paths(prefix)
+    touched = {_value_path(name) for name in names} | {
+        c.data_path for c in (curves if curves is not None else ()) if owned.fullmatch(c.data_path)}
+    others = [other for other in bpy.data.shape_keys if other != keys
+              and _plays(other.animation_data, action, slot)
+              and touched & {_value_path(k.name) for k in other.key_blocks}]
+    if others:
+        users = [f"'{name}'" for other in others for name in
+                 ([o.name for o in bpy.data.objects if o.data == other.user] or [other.user.name])]
+        raise UserError(f"The shape keys of '{obj.name}' share the action '{action.name}' with "
+                        f"{', '.join(users)}, whose keys '{prefix} ...' it would switch too. "
+                        "Make the action single-user first: in the Dope Sheet's Shape Key "
+                        f"Editor, with '{obj.name}' active, click the number next to the "
+                        "action's name")
+
+
 def _value_path(name):
     return f'key_blocks["{bpy.utils.escape_identifier(name)}"].value'
 

@@ -171,6 +171,8 @@ class FrameBake:
         self.output = resolve_output(settings, self.total, len(obj.data.vertices))
         self.path = cache_path(obj, settings, cache_stem) if self.output == 'POINT_CACHE' else None
         self.prefix = prefix
+        animation_io.check_own_action(obj, prefix, self._key_names(self.frames)
+                                      if self.output == 'KEYS' else ())
         self.points, self.stopped = [], None
         self.iterations, self.min_det, self.inverted = 0, np.inf, 0
         self.solve_seconds = self.read_seconds = 0.0
@@ -220,8 +222,7 @@ class FrameBake:
                                 f"{error.strerror or error}") from None
         remove_bake(obj, self.prefix)
         if self.output == 'KEYS':
-            digits = max(4, len(str(frames[-1])))
-            names = [animation_io.key_name(self.prefix, f, digits) for f in frames]
+            names = self._key_names(frames)
             animation_io.add_keys(obj, names, self.points)
             animation_io.key_frames(obj, names, frames)
             what = f"{len(names)} shape keys '{names[0]}'..'{names[-1]}'"
@@ -245,6 +246,11 @@ class FrameBake:
             reports.append(('ERROR', f"{self.stopped}. The bake stopped there; frames "
                                      f"{frames[0]}..{frames[-1]} were baked and kept"))
         return reports
+
+    def _key_names(self, frames):
+        """The names of the frame keys of frames ('<prefix> 0001', ...)."""
+        digits = max(4, len(str(frames[-1])))
+        return [animation_io.key_name(self.prefix, f, digits) for f in frames]
 
     def _store_stats(self, settings, frames, seconds, write_seconds):
         settings.has_stats = True
@@ -409,7 +415,13 @@ class OBJECT_OT_tetdeform_bake_clear(common.MeshOperator, Operator):
 
     def execute(self, context):
         obj = context.active_object
-        remove_bake(obj, obj.tetdeform_bake.key_prefix.strip())
+        prefix = obj.tetdeform_bake.key_prefix.strip()
+        try:
+            animation_io.check_own_action(obj, prefix)
+        except UserError as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        remove_bake(obj, prefix)
         obj.tetdeform_bake.has_stats = False
         return {'FINISHED'}
 

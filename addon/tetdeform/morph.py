@@ -218,6 +218,7 @@ class MorphRun:
     def __init__(self, context, obj):
         settings = obj.tetdeform_morph
         self.name = morph_name(obj)
+        animation_io.check_own_action(obj, self.name)  # the in-betweens' keyframes, if keyed
         object_mesh, embedding, rest = stored_bind.load_current_bind(obj)
         self.frame = common.solve_frame(obj)
         mesh = self.frame.tet_mesh(object_mesh)

@@ -125,9 +125,10 @@ class MorphBakeRun(bake.FrameBake):
                             f"({len(self.morph.problem.samples)} samples); its in-between keys "
                             "are muted while the bake plays (Clear Morph Bake turns them on)")]
         if np.ptp(self.values) == 0:
-            reports.append(('WARNING', f"The slider '{self.name}' is not animated: every frame "
-                                       f"shows it at {self.values[0]:.3g}. Key it (or drive it, "
-                                       "or play it in the NLA), then bake again"))
+            reports.append(('WARNING', f"The slider '{self.name}' does not change over the "
+                                       f"range: every frame shows it at {self.values[0]:.3g}. "
+                                       "Key it (or drive it, or play it in the NLA), then bake "
+                                       "again"))
         return reports
 
 
@@ -163,6 +164,9 @@ class OBJECT_OT_tetdeform_morph_clear(common.MeshOperator, Operator):
         obj = context.active_object
         try:
             name = morph.morph_name(obj)
+            animation_io.check_own_action(obj, name)
+            if self.remove_bake:
+                animation_io.check_own_action(obj, bake_prefix(name))
         except UserError as error:
             self.report({'ERROR'}, str(error))
             return {'CANCELLED'}
@@ -197,7 +201,13 @@ class OBJECT_OT_tetdeform_morph_bake_clear(common.MeshOperator, Operator):
 
     def execute(self, context):
         obj = context.active_object
-        clear_bake(obj, obj.tetdeform_morph.name.strip())
+        name = obj.tetdeform_morph.name.strip()
+        try:
+            animation_io.check_own_action(obj, bake_prefix(name))
+        except UserError as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        clear_bake(obj, name)
         return {'FINISHED'}
 
 
