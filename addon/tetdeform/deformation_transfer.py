@@ -101,12 +101,11 @@ def _source(obj):
 
 
 def _source_keys(source, name):
-    """[(key name, object-space positions)] of the source keys to transfer, checked."""
+    """[(key name, object-space positions)] of the source keys to transfer, checked; none for
+    a source without keys (its point caches may be all it has)."""
     keys = source.data.shape_keys
-    if keys is None or len(keys.key_blocks) < 2:
-        raise UserError(f"The source '{source.name}' has no shape keys to transfer")
     if name:
-        chosen = keys.key_blocks.get(name)
+        chosen = keys.key_blocks.get(name) if keys is not None else None
         if chosen is None:
             raise UserError(f"The shape key '{name}' does not exist on "
                             f"'{source.name}'")
@@ -115,7 +114,7 @@ def _source_keys(source, name):
                             "that moves it (or none, for all of them)")
         blocks = [chosen]
     else:
-        blocks = [k for k in keys.key_blocks if k != keys.reference_key]
+        blocks = [] if keys is None else [k for k in keys.key_blocks if k != keys.reference_key]
     rest = helpers.vertex_positions(source.data)
     found = []
     for key in blocks:
@@ -134,8 +133,12 @@ class SourceCache:
         self.frames = frames  # (#samples, #V, 3) object space
 
     def target_path(self, target_name):
+        """(path as stored in the target's modifier, absolute path) of the target's cache,
+        beside the source's: relative to the .blend once it is saved, as a bake stores it, so
+        that the project folder can move."""
         folder = os.path.dirname(self.path)
-        return os.path.join(folder, f"{bpy.path.clean_name(target_name)} {self.modifier}.pc2")
+        path = os.path.join(folder, f"{bpy.path.clean_name(target_name)} {self.modifier}.pc2")
+        return (bpy.path.relpath(path) if bpy.data.filepath else path), path
 
 
 def _source_caches(source):
@@ -193,8 +196,11 @@ class TransferRun:
         self.caches = [] if settings.shape_key or not settings.point_caches else \
             _source_caches(source_obj)
         if not keys and not self.caches:
-            raise UserError(f"No shape key of '{source_obj.name}' moves it, and it "
-                            "plays no point cache: nothing to transfer")
+            off = not settings.point_caches and any(m.type == 'MESH_CACHE'
+                                                    for m in source_obj.modifiers)
+            raise UserError(f"No shape key of '{source_obj.name}' moves it, and it plays no "
+                            "point cache: nothing to transfer" + (
+                                " (turn Point Caches on for its Mesh Cache)" if off else ""))
         self.source = Side.bound(source_obj, "source")
         self.correspondence = settings.correspondence.lower()
         if settings.correspondence == 'COMPATIBLE':
@@ -286,13 +292,13 @@ class TransferRun:
         for cache in self.caches:
             frames = points[done:done + len(cache.frames)]
             done += len(cache.frames)
-            path = cache.target_path(obj.name)
+            stored, path = cache.target_path(obj.name)
             try:
                 animation_io.write_pc2(path, frames, cache.start, cache.rate)
             except OSError as error:
                 raise UserError(f"Cannot write the point cache {path}: "
                                 f"{error.strerror}") from None
-            animation_io.attach_mesh_cache(bpy.context, obj, cache.modifier, path,
+            animation_io.attach_mesh_cache(bpy.context, obj, cache.modifier, stored,
                                            int(round(cache.start)))
             reports.append(('INFO', f"Transferred the point cache {cache.modifier} "
                                     f"({len(frames)} frames) into {path}"))
