@@ -3,6 +3,7 @@ checks. Run as: blender -b --factory-startup --python-exit-code 1 --python test_
 with BLENDER_USER_SCRIPTS pointing at tests/blender/user_scripts (addons/tetdeform links to the
 repository's add-on)."""
 import argparse
+import math
 import os
 import sys
 
@@ -55,6 +56,42 @@ def expected_handle_positions(obj, handle_index, rest):
     members = helpers.vertex_group_members(obj, handle.vertex_group)
     m = helpers.handle_transform(obj, handle)
     return members, rest[members] @ m[:3, :3].T + m[:3, 3]
+
+
+def frames_shown(obj, frames):
+    """obj's evaluated mesh (what shows: keys, drivers, modifiers) at each of the frames; the
+    first frame is set again after."""
+    out = []
+    for frame in frames:
+        bpy.context.scene.frame_set(frame)
+        out.append(addon.animation_io.evaluated_positions(bpy.context, obj))
+    bpy.context.scene.frame_set(frames[0])
+    return out
+
+
+def proportioned_copy(source, name, thickness):
+    """A copy of the source's mesh (no keys, no modifiers) with its cross-section scaled: the
+    same topology, beside it, its bottom in the group 'Bottom' and anchored; made active."""
+    mesh = source.data.copy()
+    obj = bpy.data.objects.new(name, mesh)
+    bpy.context.collection.objects.link(obj)
+    scene.activate(obj)
+    if mesh.shape_keys is not None:
+        obj.shape_key_clear()
+    rest = positions(obj)
+    rest[:, :2] *= thickness
+    mesh.vertices.foreach_set("co", rest.ravel().astype(np.float32))
+    mesh.update()
+    obj.location.x = 3.0 * thickness
+    scene.vertex_group(obj, "Bottom", lambda co: co.z < 1e-4)
+    obj.tetdeform.anchor_group = "Bottom"
+    return obj
+
+
+def tip_turn(rest, points, members):
+    """How far (degrees) the vertices `members` turn from rest to points (their best rigid fit)."""
+    R = addon.api.rigid_fit(rest[members], points[members])[:3, :3]
+    return math.degrees(math.acos(np.clip((np.trace(R) - 1) / 2, -1, 1)))
 
 
 def delete_key_by_hand(obj, name):

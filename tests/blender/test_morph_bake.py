@@ -151,16 +151,6 @@ def plays(bar, reference, values, expected, what):
     bpy.context.scene.frame_set(FRAMES[0])
 
 
-def driven(bar):
-    """The driven morph's evaluated mesh on each frame (the in-betweens crossfading)."""
-    shown = []
-    for frame in FRAMES:
-        bpy.context.scene.frame_set(frame)
-        shown.append(animation_io.evaluated_positions(bpy.context, bar))
-    bpy.context.scene.frame_set(FRAMES[0])
-    return shown
-
-
 def inbetweens_muted(bar):
     blocks = bar.data.shape_keys.key_blocks
     return [blocks[name].mute for name in animation_io.owned_keys(bar, NAME)]
@@ -279,7 +269,7 @@ def clear_restores(bar, shown):
     check(bar.modifiers.get(PREFIX) is None and not animation_io.owned_keys(bar, PREFIX),
           "no frame keys, no Mesh Cache modifier")
     check(not any(inbetweens_muted(bar)), "the in-betweens are on again")
-    worst = max(np.abs(a - b).max() for a, b in zip(driven(bar), shown))
+    worst = max(np.abs(a - b).max() for a, b in zip(support.frames_shown(bar, FRAMES), shown))
     check(worst < 1e-6, f"every frame shows the driven morph again (worst {worst:.1e})")
 
 
@@ -410,7 +400,7 @@ bpy.ops.object.tetdeform_morph()
 values = key_slider(bar)
 reference = Reference(bar, twist)
 expected = reference.solve(values)
-shown = driven(bar)
+shown = support.frames_shown(bar, FRAMES)
 crossfade_shrinks(reference, values, shown)
 bake_to_keys(bar, reference, values, expected)
 rebake_replaces(bar, reference, values, expected)

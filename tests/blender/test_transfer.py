@@ -2,7 +2,6 @@
 topology: the thicker tip turns less, the thinner more, as in the paper's Fig. 7), every key at
 once, Suzanne's key (voxel cage) to a subdivided Suzanne by overlap, and the errors. Target keys
 are relative to Basis; the target's mesh and Basis and the source are never changed."""
-import math
 import os
 import sys
 import tempfile
@@ -11,7 +10,8 @@ import bpy
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from support import addon, check, expect_error, positions, scene  # noqa: E402
+from support import (addon, check, expect_error, positions, proportioned_copy,  # noqa: E402
+                     scene, tip_turn)
 
 transfer = bpy.ops.object.tetdeform_transfer
 TMP = tempfile.mkdtemp(prefix="tetdeform_transfer_")
@@ -27,29 +27,6 @@ def bar_with_keys():
     scene.simple_deform_key(bar, 'TWIST', 120)
     scene.vertex_group(bar, "Bottom", lambda co: co.z < 1e-4)
     return bar
-
-
-def proportioned_copy(source, name, thickness):
-    """A copy of the source's mesh (no keys) with its cross-section scaled: same topology."""
-    mesh = source.data.copy()
-    obj = bpy.data.objects.new(name, mesh)
-    bpy.context.collection.objects.link(obj)
-    scene.activate(obj)
-    if mesh.shape_keys is not None:
-        obj.shape_key_clear()
-    rest = positions(obj)
-    rest[:, :2] *= thickness
-    mesh.vertices.foreach_set("co", rest.ravel().astype(np.float32))
-    mesh.update()
-    obj.location.x = 3.0 * thickness
-    scene.vertex_group(obj, "Bottom", lambda co: co.z < 1e-4)
-    obj.tetdeform.anchor_group = "Bottom"
-    return obj
-
-
-def tip_turn(rest, key, top):
-    R = addon.api.rigid_fit(rest[top], key[top])[:3, :3]
-    return math.degrees(math.acos(np.clip((np.trace(R) - 1) / 2, -1, 1)))
 
 
 def compatible():
