@@ -171,6 +171,8 @@ class FrameBake:
         self.output = resolve_output(settings, self.total, len(obj.data.vertices))
         self.path = cache_path(obj, settings, cache_stem) if self.output == 'POINT_CACHE' else None
         self.prefix = prefix
+        animation_io.check_own_action(obj, prefix, self._key_names(self.frames)
+                                      if self.output == 'KEYS' else ())
         self.points, self.stopped = [], None
         self.iterations, self.min_det, self.inverted = 0, np.inf, 0
         self.solve_seconds = self.read_seconds = 0.0
@@ -182,6 +184,11 @@ class FrameBake:
         if obj is None:
             raise UserError(f"'{self.object_name}' was deleted during the bake")
         return obj
+
+    @classmethod
+    def prepare(cls, context, runs):
+        """Has every run read its frames (read(frame)) in one pass over the frames."""
+        read_frames(context.scene, runs)
 
     def add_figures(self, iterations, seconds, min_det, inverted):
         self.iterations += iterations
@@ -215,8 +222,7 @@ class FrameBake:
                                 f"{error.strerror or error}") from None
         remove_bake(obj, self.prefix)
         if self.output == 'KEYS':
-            digits = max(4, len(str(frames[-1])))
-            names = [animation_io.key_name(self.prefix, f, digits) for f in frames]
+            names = self._key_names(frames)
             animation_io.add_keys(obj, names, self.points)
             animation_io.key_frames(obj, names, frames)
             what = f"{len(names)} shape keys '{names[0]}'..'{names[-1]}'"
@@ -240,6 +246,11 @@ class FrameBake:
             reports.append(('ERROR', f"{self.stopped}. The bake stopped there; frames "
                                      f"{frames[0]}..{frames[-1]} were baked and kept"))
         return reports
+
+    def _key_names(self, frames):
+        """The names of the frame keys of frames ('<prefix> 0001', ...)."""
+        digits = max(4, len(str(frames[-1])))
+        return [animation_io.key_name(self.prefix, f, digits) for f in frames]
 
     def _store_stats(self, settings, frames, seconds, write_seconds):
         settings.has_stats = True
@@ -289,11 +300,11 @@ class FrameChain:
 
 def read_frames(scene, runs):
     """Sets each frame of the runs' ranges once, in order, and has every run whose range holds
-    it read its inputs there (BakeRun.read); then the frame the user was at again. Frames set in
-    one go without returning to Blender's event loop are evaluated but never drawn: drawing the
-    viewport at every frame made the button's bake 9x slower than the same bake headless. The
-    runs' previous bakes are switched off meanwhile (see _pause_bake). The window is frozen while
-    it reads: each run's read_seconds says how long."""
+    it read there (run.read: Bake Handles' inputs, Bake Morph's slider); then the frame the user
+    was at again. Frames set in one go without returning to Blender's event loop are evaluated
+    but never drawn: drawing the viewport at every frame made the button's bake 9x slower than
+    the same bake headless. The runs' previous bakes are switched off meanwhile (see
+    _pause_bake). The window is frozen while it reads: each run's read_seconds says how long."""
     started = time.perf_counter()
     original = (scene.frame_current, scene.frame_subframe)
     paused = [(run, _pause_bake(run.object(), run.prefix)) for run in runs]
@@ -334,10 +345,6 @@ class BakeRun(FrameBake):
         """Whether a selected object is one to bake: bound or given handles."""
         return helpers.is_bound(obj) or len(obj.tetdeform.handles) > 0
 
-    @classmethod
-    def prepare(cls, context, runs):
-        read_frames(context.scene, runs)
-
     def read(self, frame):
         """Reads the inputs at frame (the scene's current one). An error at the first frame
         refuses the bake; at a later one, the bake stops there."""
@@ -357,7 +364,7 @@ class BakeRun(FrameBake):
     def next_job(self):
         if self._chain is not None:
             return None
-        if not self._inputs:  # not read along with other runs (read_frames)
+        if not self._inputs:  # not read along with other runs (prepare)
             self.prepare(self.context, [self])
         self._chain = FrameChain(self.frames, self._inputs, self._first,
                                  len(self.object().data.vertices))
@@ -408,7 +415,13 @@ class OBJECT_OT_tetdeform_bake_clear(common.MeshOperator, Operator):
 
     def execute(self, context):
         obj = context.active_object
-        remove_bake(obj, obj.tetdeform_bake.key_prefix.strip())
+        prefix = obj.tetdeform_bake.key_prefix.strip()
+        try:
+            animation_io.check_own_action(obj, prefix)
+        except UserError as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        remove_bake(obj, prefix)
         obj.tetdeform_bake.has_stats = False
         return {'FINISHED'}
 
