@@ -190,7 +190,9 @@ def shared_action():
     bpy.ops.object.tetdeform_bake()
     check(bar2.tetdeform_bake.stat_inverted == 0, "Bar2 baked, 0 inverted tets")
     bpy.context.scene.frame_set(frames[-1])
-    on = [k.name for k in bar1.data.shape_keys.key_blocks if k.value > 0]
+    keys = bar1.data.shape_keys
+    # Basis is left out: its value plays no part (and reads 1 on Blender 5.2).
+    on = [k.name for k in keys.key_blocks if k.value > 0 and k != keys.reference_key]
     check(on == [f"{bake.DEFAULT_PREFIX} {frames[-1]:04d}"], f"on Bar1 one frame key is on {on}")
     worst = moved(bar1_before, frames_shown(bar1, frames))
     check(worst == 0.0, f"after Bar2's bake Bar1 is untouched (max vertex move {worst})")
