@@ -71,6 +71,23 @@ int flatTets(const TetMesh& mesh, const Points& X) {
   return flat;
 }
 
+// The weights move on their plane sum w = const, where the blend sum w_i S_i is an affine one
+// (learningStartWeights sum to 1; docs/learning.md, "Affine blend"): along w itself the blend
+// only scales every tet's target, which LSD follows with the body's volume. The derivatives are
+// taken to the steps with sum dw = 0 (P = I - u u^T, u the plane's unit normal), and u gets a
+// curvature of its own, so the bordered system stays definite and its solution has no part
+// along u (nothing couples to it and its right-hand side is zero).
+void keepWeightSum(BlendDerivatives& b) {
+  const Eigen::Index n = b.gradient.size();
+  const Eigen::VectorXd u = Eigen::VectorXd::Constant(n, 1.0 / std::sqrt(static_cast<double>(n)));
+  b.gradient -= u * u.dot(b.gradient);
+  if (b.ww.size() == 0) return;
+  const Eigen::MatrixXd P = Eigen::MatrixXd::Identity(n, n) - u * u.transpose();
+  const double curvature = b.ww.trace() > 0.0 ? b.ww.trace() / n : 1.0;
+  b.xw = b.xw * P;
+  b.ww = P * b.ww * P + curvature * u * u.transpose();
+}
+
 // Checks the start and reports the first problem, or "" when it is usable.
 std::string checkStart(const Objective& obj, const Points& start) {
   const TetMesh& mesh = obj.mesh();
@@ -183,6 +200,7 @@ class NewtonSystem {
                                      : assembler_.evaluate(X, &g, kind, &dx, &hdx, blend);
     if (dx.isZero(0.0)) hdx.setZero(dx.size());
     for (int i : pinned_) g(i) = 0.0;  // the solver never moves a pinned coordinate
+    if (blend && std::isfinite(E)) keepWeightSum(*blend);
     return E;
   }
 

@@ -90,17 +90,26 @@ class Learning : public ::testing::Test {
     X_ = bendBar(mesh_.rest(), 2.0, 0.5);
     for (int i = 0; i < X_.size(); ++i) X_.data()[i] += u(rng);
   }
+  // Every derivative the assembler gives against finite differences of the energy (and of
+  // its gradients) at X_ and weights that do not sum to 1.
+  void checkDerivatives(Objective obj) const;
   TetMesh mesh_;
   std::vector<Points> examples_;
   Points X_;
 };
 
-TEST_F(Learning, WeightGradientAndHessiansMatchFiniteDifferences) {
-  Objective obj = learningObjective(mesh_, mesh_, examples_, true, Metric::LSD);
+void Learning::checkDerivatives(Objective obj) const {
   const Eigen::Vector3d w(0.5, 0.4, 0.3);
   const Evaluation e = evaluate(obj, X_, w, HessianKind::Exact);
   ASSERT_TRUE(std::isfinite(e.energy));
   const double h = 1e-6;
+  for (int r = 0; r < X_.size(); r += 5) {  // dE/dx
+    Points Xp = X_, Xm = X_;
+    Xp.data()[r] += h;
+    Xm.data()[r] -= h;
+    const double fd = (obj.energy(Xp) - obj.energy(Xm)) / (2 * h);
+    EXPECT_NEAR(e.gx(r), fd, 1e-7 * (1 + std::abs(fd))) << "coordinate " << r;
+  }
   for (int i = 0; i < 3; ++i) {
     const Eigen::Vector3d wp = w + h * Eigen::Vector3d::Unit(i), wm = w - h * Eigen::Vector3d::Unit(i);
     const Evaluation ep = evaluate(obj, X_, wp, HessianKind::Exact);
@@ -124,18 +133,31 @@ TEST_F(Learning, WeightGradientAndHessiansMatchFiniteDifferences) {
   }
 }
 
+// Plain LSD and with the add-on's volume term (kappa (log det J)^2 on J = F M(w), the volume
+// relative to the blended target's): both in the positions and in the weights.
+TEST_F(Learning, WeightGradientAndHessiansMatchFiniteDifferences) {
+  for (const double kappa : {0.0, kDefaultVolumeStiffness}) {
+    SCOPED_TRACE(kappa);
+    checkDerivatives(learningObjective(mesh_, mesh_, examples_, true, Metric::LSD, kappa));
+  }
+}
+
 TEST_F(Learning, ProjectedJointHessianIsPositiveSemiDefinite) {
-  Objective obj = learningObjective(mesh_, mesh_, examples_, true, Metric::LSD);
-  SparseMatrix H;
-  const Evaluation e = evaluate(obj, X_, Eigen::Vector3d(0.2, 0.9, 0.4), HessianKind::Projected, &H);
-  const int m = static_cast<int>(H.rows());
-  Eigen::MatrixXd K(m + 3, m + 3);
-  K.topLeftCorner(m, m) = Eigen::MatrixXd(H);
-  K.topRightCorner(m, 3) = e.b.xw;
-  K.bottomLeftCorner(3, m) = e.b.xw.transpose();
-  K.bottomRightCorner(3, 3) = e.b.ww;
-  const double lowest = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(K).eigenvalues()(0);
-  EXPECT_GT(lowest, -1e-10 * K.diagonal().maxCoeff());
+  for (const double kappa : {0.0, kDefaultVolumeStiffness}) {
+    SCOPED_TRACE(kappa);
+    Objective obj = learningObjective(mesh_, mesh_, examples_, true, Metric::LSD, kappa);
+    SparseMatrix H;
+    const Evaluation e =
+        evaluate(obj, X_, Eigen::Vector3d(0.2, 0.9, 0.4), HessianKind::Projected, &H);
+    const int m = static_cast<int>(H.rows());
+    Eigen::MatrixXd K(m + 3, m + 3);
+    K.topLeftCorner(m, m) = Eigen::MatrixXd(H);
+    K.topRightCorner(m, 3) = e.b.xw;
+    K.bottomLeftCorner(3, m) = e.b.xw.transpose();
+    K.bottomRightCorner(3, 3) = e.b.ww;
+    const double lowest = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(K).eigenvalues()(0);
+    EXPECT_GT(lowest, -1e-10 * K.diagonal().maxCoeff());
+  }
 }
 
 TEST_F(Learning, BlendBoundIsWhereTheFirstBlendTurnsSingular) {
@@ -233,18 +255,23 @@ TEST(LearningFigures, ReproducesTheBentExampleWherePlainDeformationDoesNot) {
               stretchOf(bar, solve(Objective(bar, Metric::LSD), topTo(bar, half, L), bar.rest())
                                  .positions));
 
-  // Past the example (135 degrees with the 90 degree example) the weights extrapolate; MeshIK
-  // distorts more there by Table 2's stretch. (Part-way it is the other way round, by 0.4%.)
+  // Past the example (135 degrees with the 90 degree example) the weights extrapolate, and the
+  // bar keeps its volume (0.9987). With weights free to scale (sum 1.035 before issue 26) it
+  // shrank to 0.920, and Table 2's stretch, which rewards compression, was 1.011 against
+  // MeshIK's 1.032; now it is 1.042 (part-way 1.0040 against 1.0043).
   const Points far = bendBar(bar.rest(), L, 0.75 * M_PI, true);
   const SolveResult beyond = solve(learned_obj, topTo(bar, far, L), bar.rest(), opt);
   ASSERT_EQ(beyond.status, Status::Converged) << beyond.message;
   EXPECT_EQ(invertedTets(bar, beyond.positions), 0);
   EXPECT_GT(beyond.weights(1), 1.2);
   const MeshIKResult meshik_far = meshikEdit(bar, {bent}, far, L);
-  std::printf("Fig. 8 at 135 degrees: weights %.3f %.3f; stretch: learned %.4f, MeshIK %.4f\n",
+  std::printf("Fig. 8 at 135 degrees: weights %.3f %.3f; stretch: learned %.4f, MeshIK %.4f; "
+              "volume: learned %.4f, MeshIK %.4f\n",
               beyond.weights(0), beyond.weights(1), stretchOf(bar, beyond.positions),
-              stretchOf(bar, meshik_far.positions));
-  EXPECT_LT(stretchOf(bar, beyond.positions), stretchOf(bar, meshik_far.positions));
+              stretchOf(bar, meshik_far.positions),
+              computeMetrics(bar, beyond.positions, Metric::LSD).volume_ratio,
+              computeMetrics(bar, meshik_far.positions, Metric::LSD).volume_ratio);
+  EXPECT_NEAR(computeMetrics(bar, beyond.positions, Metric::LSD).volume_ratio, 1.0, 0.005);
 
   // A 180 degree elbow bends the inside of the bar tighter than its half width: no flip-free
   // shape has that top face. Learning says so and keeps every tet; MeshIK inverts some.
@@ -261,7 +288,7 @@ TEST(LearningFigures, ReproducesTheBentExampleWherePlainDeformationDoesNot) {
 // Fig. 9: one example bent 90 degrees at an elbow and twisted 45; the handle follows the bend's
 // motion only. The result bends like the example (its elbow, not the plain deformation's even
 // arc) and keeps little of its twist. (With a 90 degree twist the twist's shear fights the
-// handle: the example then gets weight 0.35 and the elbow is lost; docs/learning.md.)
+// handle: the example then gets weight 0.40 and the elbow is lost; docs/learning.md.)
 TEST(LearningFigures, ExtractsTheBendFromABentAndTwistedExample) {
   const double L = 4.0;
   const TetMesh bar = makeBar(3, 3, 12, 1.0, 1.0, L);
@@ -361,6 +388,40 @@ TEST(LearningFigures, LearnsWhereTheTwistGoesAndExtrapolates) {
     EXPECT_LT(lower_turn, 0.25 * degrees);
     EXPECT_GT(plain_lower, 0.4 * degrees);
     if (degrees > 90.0) EXPECT_GT(learned.weights(1), 1.0);  // past the example
+  }
+}
+
+// Issue 26: two volume-keeping examples (a bend, a twist) and the top pulled or pushed by 10% of
+// the length with the add-on's volume term. The weights stay an affine blend (sum 1): scaling
+// them would scale every tet's target, and the body's volume with it (1.22 and 0.80 in the
+// add-on before), where the plain solve keeps it.
+TEST(LearningFigures, KeepsTheVolumeWhenTheExamplesDo) {
+  const double L = 4.0;
+  const TetMesh bar = makeBar(3, 3, 12, 1.0, 1.0, L);
+  const std::vector<Points> examples = {bendBar(bar.rest(), L, M_PI / 2),
+                                        twistAboutVertical(bar.rest(), 45.0, L)};
+  for (const Points& X : examples)
+    EXPECT_NEAR(computeMetrics(bar, X, Metric::LSD).volume_ratio, 1.0, 0.01);
+  const Objective learned_obj =
+      learningObjective(bar, bar, examples, true, Metric::LSD, kDefaultVolumeStiffness);
+  const Objective plain_obj(bar, Metric::LSD, kDefaultVolumeStiffness);
+  for (const double pull : {0.1 * L, -0.1 * L}) {
+    Mat4 T = Mat4::Identity();
+    T(2, 3) = pull;
+    const Constraints c = test::barConstraints(bar, T);
+    const SolveResult learned = solve(learned_obj, c, bar.rest());
+    const SolveResult plain = solve(plain_obj, c, bar.rest());
+    ASSERT_EQ(learned.status, Status::Converged) << learned.message;
+    ASSERT_EQ(plain.status, Status::Converged) << plain.message;
+    EXPECT_EQ(invertedTets(bar, learned.positions), 0);
+    const double volume = computeMetrics(bar, learned.positions, Metric::LSD).volume_ratio;
+    const double plain_volume = computeMetrics(bar, plain.positions, Metric::LSD).volume_ratio;
+    std::printf("top moved %+.1f: volume learned %.4f, plain %.4f; weights %.3f %.3f %.3f\n",
+                pull, volume, plain_volume, learned.weights(0), learned.weights(1),
+                learned.weights(2));
+    EXPECT_NEAR(volume, 1.0, 0.02);
+    EXPECT_NEAR(volume, plain_volume, 0.005);
+    EXPECT_NEAR(learned.weights.sum(), 1.0, 1e-9);
   }
 }
 

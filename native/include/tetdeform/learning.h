@@ -7,9 +7,11 @@
 // weights w, sum_e |e| L(H_e sum_i w_i S_ie) with H_e = A(y'_e) A(y_e)^-1 (Eq. 9): the
 // rotations drop out (L is rotation invariant), and the bending of an example is carried by the
 // pattern of stretch and compression in its S. With H = G_i the blend with w = e_i gives
-// H S_i = R_i^T, a rotation: every example is a minimiser of its own weights. The weights are
-// free (they may extrapolate past an example); the solver keeps every sum w_i S_ie positive
-// definite with an exact step bound, as it keeps tets from flipping (Objective::blendBound).
+// H S_i = R_i^T, a rotation: every example is a minimiser of its own weights. The weights may
+// extrapolate past an example but keep their sum 1 (an affine blend: along w itself the blend
+// would scale every tet's target, and LSD and the volume term would follow with the body's
+// volume); the solver keeps every sum w_i S_ie positive definite with an exact step bound, as it
+// keeps tets from flipping (Objective::blendBound).
 #pragma once
 #include <vector>
 
@@ -23,8 +25,9 @@ namespace tetdeform {
 std::vector<Mat3> learningStretches(const TetMesh& source, const std::vector<Points>& examples,
                                     bool include_rest);
 
-// The weights a learning solve starts from: the rest pose alone (1, 0, ..., 0) when it is an
-// example, where the objective is plain deformation; else the examples' mean.
+// The weights a learning solve starts from, summing to 1 as they then stay: the rest pose alone
+// (1, 0, ..., 0) when it is an example, where the objective is plain deformation; else the
+// examples' mean.
 Eigen::VectorXd learningStartWeights(int num_examples, bool include_rest);
 
 // The deformation objective of target (Eq. 2, metric m, volume term kappa) with the blend of

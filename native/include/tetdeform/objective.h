@@ -56,7 +56,8 @@ class Objective {
 
   // Deformation learning (Song & Liu, Sec. 5.4, Eq. 9): term k's matrix becomes
   // B_k * M_k(w), M_k(w) = sum_i w_i S[k * n + i] (n = weights.size() examples, #terms * n
-  // symmetric matrices S), and the weights w join the positions as unknowns of solve().
+  // symmetric matrices S), and the weights w join the positions as unknowns of solve(), which
+  // keeps their sum (an affine blend when it is 1, as learningStartWeights' is).
   // Throws std::invalid_argument on sizes that do not match or an M_k(weights) that is not
   // positive definite.
   void setBlend(std::vector<Mat3> S, const Eigen::VectorXd& weights);
