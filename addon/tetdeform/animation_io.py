@@ -522,7 +522,7 @@ class ModalJobs:
     several_objects = False
 
     def make_run(self, context):
-        obj = common.mesh_object(context)
+        obj = common.mesh_object(context, self.writes_object)
         if obj.mode != 'OBJECT':  # Edit-mode changes reach the mesh and keys only then
             bpy.ops.object.mode_set(mode='OBJECT')
         if not self.several_objects:
@@ -531,7 +531,8 @@ class ModalJobs:
         runs = []
         for other in objects:
             try:
-                runs.append(self.run_class(context, common.checked_mesh_object(other)))
+                checked = common.checked_mesh_object(other, self.writes_object)
+                runs.append(self.run_class(context, checked))
             except UserError as error:
                 raise self._named(error, other.name, len(objects)) from None
         prepare = getattr(self.run_class, "prepare", None)

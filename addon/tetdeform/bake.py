@@ -398,6 +398,7 @@ class OBJECT_OT_tetdeform_bake(animation_io.ModalJobs, common.MeshOperator, Oper
 
     run_class = BakeRun
     several_objects = True
+    writes_object = False
 
 
 class OBJECT_OT_tetdeform_bake_clear(common.MeshOperator, Operator):
@@ -405,6 +406,7 @@ class OBJECT_OT_tetdeform_bake_clear(common.MeshOperator, Operator):
     bl_idname = "object.tetdeform_bake_clear"
     bl_label = "Clear Bake"
     bl_options = {'REGISTER', 'UNDO'}
+    writes_object = False
 
     def execute(self, context):
         obj = context.active_object

@@ -49,9 +49,10 @@ def object_mode(context):
             bpy.ops.object.mode_set(mode=mode)
 
 
-def mesh_object(context):
-    """The active object, refused unless it is a mesh object of its own mesh."""
-    return checked_mesh_object(context.active_object)
+def mesh_object(context, writes_object=True):
+    """The active object, refused unless it is a mesh object of its own mesh (and
+    library_problem finds nothing)."""
+    return checked_mesh_object(context.active_object, writes_object)
 
 
 def selected_meshes(context, applies=lambda obj: True):
@@ -62,15 +63,48 @@ def selected_meshes(context, applies=lambda obj: True):
                        if obj != active and helpers.is_mesh_object(obj) and applies(obj)]
 
 
-def checked_mesh_object(obj):
-    """obj, refused unless it is a mesh object of its own mesh."""
+def checked_mesh_object(obj, writes_object=True):
+    """obj, refused unless it is a mesh object of its own mesh (and library_problem finds
+    nothing)."""
     if not helpers.is_mesh_object(obj):
         raise UserError("Select a mesh object first")
-    return single_user(obj)
+    return single_user(obj, writes_object)
 
 
-def single_user(obj):
-    """obj, refused when its mesh is shared with other objects."""
+_MAKE_LOCAL = "Object > Relations > Make Local > Selected Objects and Data"
+
+
+def library_problem(obj, writes_object=True):
+    """Why what an operator writes to mesh object obj would be lost when the file is saved, or
+    None: obj or its mesh linked from a library (Python may change them in memory, the file
+    keeps the library's); with writes_object (an operator that writes the bind or settings on
+    the object, not only shape keys into the mesh), a library override, which Blender saves
+    without the add-on's properties."""
+    if obj.library is not None:
+        return (f"'{obj.name}' is linked from the library '{obj.library.filepath}': what "
+                f"TetDeform writes to it would be lost when the file is saved. Make it local "
+                f"first ({_MAKE_LOCAL}), or for Solve and Bake a library override with its own "
+                "mesh (Object > Library Override > Make, then Object > Relations > Make Single "
+                "User > Object & Data)")
+    if obj.data.library is not None:
+        owner = "library override" if obj.override_library is not None else "object"
+        return (f"The mesh '{obj.data.name}' of the {owner} '{obj.name}' is linked from the "
+                f"library '{obj.data.library.filepath}': the shape keys TetDeform writes into "
+                "it would be lost when the file is saved. Give the object its own mesh first "
+                f"(Object > Relations > Make Single User > Object & Data, or {_MAKE_LOCAL})")
+    if writes_object and obj.override_library is not None:
+        return (f"'{obj.name}' is a library override: Blender saves it without TetDeform's bind "
+                f"and settings, so they would be lost. Make it local first ({_MAKE_LOCAL}); "
+                "Solve and Bake work on an override with its own mesh")
+    return None
+
+
+def single_user(obj, writes_object=True):
+    """obj, refused when it or its mesh is from a library (library_problem) or its mesh is
+    shared with other objects."""
+    problem = library_problem(obj, writes_object)
+    if problem is not None:
+        raise UserError(problem)
     if obj.data.users > 1:
         # Linked duplicates (Alt+D) share the mesh and so its shape keys: a result written for
         # one would move the others too.
@@ -110,7 +144,19 @@ def group_members(obj, name, role):
 
 
 class MeshOperator:
-    """The poll of the operators that work on the active mesh object."""
+    """The poll of the operators that work on the active mesh object: refused, greyed out with
+    library_problem's message as the reason, for one whose changes would not be saved.
+    writes_object: False for an operator that writes only shape keys (and modifiers) into the
+    object's own mesh, which a library override with a local mesh keeps."""
+    writes_object = True
+
     @classmethod
     def poll(cls, context):
-        return helpers.is_mesh_object(context.active_object)
+        obj = context.active_object
+        if not helpers.is_mesh_object(obj):
+            return False
+        problem = library_problem(obj, cls.writes_object)
+        if problem is not None:
+            cls.poll_message_set(problem)
+            return False
+        return True

@@ -161,6 +161,7 @@ class OBJECT_OT_tetdeform_live(common.MeshOperator, Operator):
     bl_idname = "object.tetdeform_live"
     bl_label = "Live"
     bl_options = {'REGISTER', 'UNDO'}
+    writes_object = False
 
     def execute(self, context):
         self.report({'ERROR'}, "Live needs a window (scripts drive tetdeform.live.LiveSession)")
@@ -169,7 +170,7 @@ class OBJECT_OT_tetdeform_live(common.MeshOperator, Operator):
     def invoke(self, context, _event):
         if context.window is None:
             return self.execute(context)
-        obj = common.mesh_object(context)
+        obj = common.mesh_object(context, self.writes_object)
         running = _RUNNING.get(obj.name)
         if running is not None:  # the toggle: the running operator leaves at its next tick
             running.stop_requested = True

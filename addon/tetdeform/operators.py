@@ -117,9 +117,10 @@ class OBJECT_OT_tetdeform_solve(common.MeshOperator, Operator):
     bl_idname = "object.tetdeform_solve"
     bl_label = "Solve"
     bl_options = {'REGISTER', 'UNDO'}
+    writes_object = False
 
     def _prepare(self, context):
-        obj = common.mesh_object(context)
+        obj = common.mesh_object(context, self.writes_object)
         with common.object_mode(context):
             context.view_layer.update()  # world matrices of controls moved by scripts
             return obj, gathering.gather(obj)
