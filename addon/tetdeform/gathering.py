@@ -4,7 +4,7 @@ their motion relative to the object, weights, a shape key), a scale region and t
 examples, in the solve frame; every problem as a UserError."""
 import numpy as np
 
-from . import api, common, example_poses, helpers, regions, stored_bind
+from . import api, common, example_poses, helpers, regions, results, stored_bind
 from .common import UserError
 
 
@@ -160,12 +160,19 @@ def _scale_region(obj, frame, mesh, embedding, reads):
 def _check_result_key(obj):
     name = obj.tetdeform.result_shape_key
     keys = obj.data.shape_keys
+    """Refuses a Result Key name the result must not be written to: Basis's, or a key the
+    add-on did not write (it would be overwritten)."""
     if not name or (keys is not None and keys.reference_key.name == name):
         raise UserError("Choose a result shape key name other than the Basis key's")
 
 
 def _warm_start(problem_mesh, frame, names, start):
     """(start positions, from_transforms) in the solve frame `frame`, continuing from an earlier
+    key = keys.key_blocks.get(name) if keys is not None else None
+    if key is not None and not results.is_written(obj, key):
+        raise UserError(f"The shape key '{name}' of '{obj.name}' was not written by TetDeform "
+                        "(made or edited by hand): the result would overwrite it. Rename that "
+                        "key, or choose another Result Key name in the Solve panel")
     result of the same bind: solved in the object's solve frame then, which differs when the
     object turned or scaled since (a rig's root carrying it)."""
     if not isinstance(start, api.DeformResult):

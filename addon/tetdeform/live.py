@@ -119,7 +119,7 @@ class LiveSession:
         points = self.session.points(out=self._points)
         np.matmul(points[:len(self._object)], self._to_object, out=self._object,
                   casting='same_kind')
-        helpers.write_shape_key(obj, obj.tetdeform.result_shape_key, self._object)
+        results.write_result_key(obj, self._object)
 
     def _write_settled(self, obj):
         """The settled shape as Solve writes it: the key, the heat map and the figures."""

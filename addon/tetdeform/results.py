@@ -3,6 +3,8 @@
 the figures; and the worker-thread jobs (WorkerJob, and SolveJob, a problem solved on one)."""
 import threading
 
+import numpy as np
+
 from . import api, example_poses, helpers
 from .common import UserError
 
@@ -10,6 +12,9 @@ from .common import UserError
 # A result past these is reported as far outside normal distortion (a typo'd control, say).
 VOLUME_RATIO_LIMITS = (0.5, 2.0)
 STRETCH_LIMIT = 2.0
+# On the Key datablock (it goes with the mesh and its keys, a library override's own mesh
+# included): {name: fingerprint of the positions} of each result key the add-on wrote.
+WRITTEN_KEYS = "_tetdeform_written"
 
 
 def check_result(result):
@@ -74,13 +79,35 @@ def result_object_points(obj, result):
     return result.problem.solve_frame.object_points(result.points[:count])
 
 
+def write_result_key(obj, positions):
+    """Writes positions (#V, 3, object space) as obj's result key and records them as the
+    add-on's (is_written)."""
+    points = np.ascontiguousarray(positions, dtype=np.float32)
+    helpers.write_shape_key(obj, obj.tetdeform.result_shape_key, points)
+    keys = obj.data.shape_keys
+    if WRITTEN_KEYS not in keys:
+        keys[WRITTEN_KEYS] = {}
+    keys[WRITTEN_KEYS][obj.tetdeform.result_shape_key] = helpers.fingerprint(points)
+
+
+def is_written(obj, key):
+    """True when shape key `key` of obj holds what the add-on last wrote under its name: a key
+    made or edited by hand (a sculpt) is not. A Key without the record, from an add-on that
+    kept none, counts as written when the settings hold a solve's figures (has_stats) and the
+    key has the Result Key name: what that add-on wrote there."""
+    written = obj.data.shape_keys.get(WRITTEN_KEYS)
+    if written is None:
+        return obj.tetdeform.has_stats and key.name == obj.tetdeform.result_shape_key
+    return written.get(key.name) == helpers.fingerprint(helpers.shape_key_positions(key))
+
+
 def apply_result(obj, problem, result):
     """Writes an accepted result as the result shape key (and heat map), and its figures;
     returns the warning sentence of result_warning ('' for a normal result)."""
     check_result(result)
     settings = obj.tetdeform
     count = len(obj.data.vertices)
-    helpers.write_shape_key(obj, settings.result_shape_key, result_object_points(obj, result))
+    write_result_key(obj, result_object_points(obj, result))
     if settings.handle_shape_key:  # the result already contains the key's motion: show it once
         obj.data.shape_keys.key_blocks[settings.handle_shape_key].value = 0.0
     if settings.use_heat_map:
