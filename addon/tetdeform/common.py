@@ -132,15 +132,146 @@ def solve_frame(obj):
         raise UserError(message[:1].upper() + message[1:]) from None
 
 
-def group_members(obj, name, role):
-    """(indices, weights) of the vertices in the group, refused when missing or empty."""
-    if name not in obj.vertex_groups:
-        raise UserError(f"The {role} vertex group '{name}' does not exist on '{obj.name}'")
+# Beside each vertex group or bone name the settings hold (an ID property of the settings):
+# what identifies the group or bone when that name is gone, so that a rename is followed, as
+# Blender's own modifiers and constraints follow it (it renames their strings, not an add-on's).
+IDENTITIES = "_tetdeform_identities"
+
+
+def _identity(owner, attribute):
+    identities = owner.get(IDENTITIES)
+    return None if identities is None else identities.get(attribute)
+
+
+def _remember(owner, attribute, identity):
+    """Stores identity (a dict, or None to forget) for owner.<attribute>."""
+    if IDENTITIES not in owner:
+        owner[IDENTITIES] = {}
+    identities = owner[IDENTITIES]
+    if identity is not None:
+        identities[attribute] = identity
+    elif attribute in identities:
+        del identities[attribute]
+
+
+def _group_identity(group, members):
+    # The index stays through a rename; the members tell a group deleted (another one then
+    # takes its index) from one renamed.
+    return {"index": group.index, "members": helpers.fingerprint(members)}
+
+
+def note_group(obj, owner, attribute):
+    """Remembers what identifies the vertex group of obj that owner.<attribute> names (on a
+    pick), or forgets it for a name that is no group."""
+    group = obj.vertex_groups.get(getattr(owner, attribute))
+    identity = None
+    if group is not None:
+        identity = _group_identity(group, helpers.vertex_group_members(obj, group.name))
+    _remember(owner, attribute, identity)
+
+
+def group_update(attribute):
+    """The update of a vertex group name setting `attribute`: note_group on each pick."""
+    return lambda owner, _context: note_group(owner.id_data, owner, attribute)
+
+
+def follow_group(obj, owner, attribute):
+    """The name of the vertex group owner.<attribute> names, following a rename: when no group
+    has that name, the group with the remembered members (the one at the remembered index
+    first, else the only one), whose name is then stored. None when there is no such group."""
+    name = getattr(owner, attribute)
+    if name in obj.vertex_groups:
+        return name
+    identity = _identity(owner, attribute)
+    if identity is None:
+        return None
+
+    def same(group):
+        members = helpers.vertex_group_members(obj, group.name)
+        return helpers.fingerprint(members) == identity["members"]
+    groups = list(obj.vertex_groups)
+    index = identity["index"]
+    if 0 <= index < len(groups) and same(groups[index]):  # the usual rename: one group read
+        found = [groups[index]]
+    else:
+        found = [group for group in groups if same(group)]
+    if len(found) != 1:
+        return None
+    setattr(owner, attribute, found[0].name)
+    return found[0].name
+
+
+def group_members(obj, owner, attribute, role):
+    """(indices, weights) of the vertices in the vertex group owner.<attribute> names (following
+    a rename), refused when missing or empty."""
+    name = follow_group(obj, owner, attribute)
+    if name is None:
+        raise UserError(f"The {role} vertex group '{getattr(owner, attribute)}' does not exist "
+                        f"on '{obj.name}'")
     members, weights = helpers.vertex_group_weights(obj, name)
+    _remember(owner, attribute, _group_identity(obj.vertex_groups[name], members))
     if len(members) == 0:
         raise UserError(f"The {role} vertex group '{name}' is empty: assign vertices to it in "
                         "Edit Mode")
     return members, weights
+
+
+def held_anchors(obj, name, members, weights):
+    """The members of the anchor group `name` that are held (weight ANCHOR_WEIGHT or more),
+    refused when it has members but none is held: the mesh would slide freely."""
+    held = members[weights >= ANCHOR_WEIGHT]
+    if len(held) == 0:
+        raise UserError(f"No vertex of the anchor group '{name}' of '{obj.name}' has a weight of "
+                        f"{ANCHOR_WEIGHT:g} or more (the highest is {weights.max():.3g}), and "
+                        "only those are anchored: paint the anchored vertices at 1 (or above "
+                        f"{ANCHOR_WEIGHT:g}) in Weight Paint or Edit Mode")
+    return held
+
+
+def _bone_identity(bone):
+    # The rest matrix (armature space) stays through a rename, and is the bone's own unless
+    # bones lie on each other (then a rename is not followed).
+    return {"name": bone.name, "rest": [value for row in bone.matrix_local for value in row]}
+
+
+def _bone_matches(bone, identity):
+    rest = np.array(identity["rest"][:], dtype=np.float64).reshape(4, 4)
+    return np.allclose(np.array(bone.matrix_local), rest, rtol=0.0, atol=1e-6)
+
+
+def _armature_bones(handle):
+    control = handle.control
+    if control is None or control.type != 'ARMATURE' or not handle.bone:
+        return None
+    return control.data.bones
+
+
+def note_bone(handle):
+    """Remembers what identifies the handle's bone (on a pick), forgetting it for a name that
+    is no bone. True when the bone is the one remembered before under a name that is gone:
+    the same bone renamed, whose handle keeps its rest pose."""
+    bones = _armature_bones(handle)
+    bone = bones.get(handle.bone) if bones is not None else None
+    before = _identity(handle, "bone")
+    renamed = (bone is not None and before is not None and before["name"] != bone.name
+               and before["name"] not in bones and _bone_matches(bone, before))
+    _remember(handle, "bone", None if bone is None else _bone_identity(bone))
+    return renamed
+
+
+def follow_bone(handle):
+    """Follows a rename of the handle's bone: when its armature has no bone of that name, the
+    one bone with the remembered rest matrix is stored as the handle's bone (its rest pose
+    stays: note_bone). Nothing when there is none."""
+    bones = _armature_bones(handle)
+    if bones is None or handle.bone in bones:
+        return
+    identity = _identity(handle, "bone")
+    if identity is None:
+        return
+    found = [bone for bone in bones if _bone_matches(bone, identity)]
+    if len(found) == 1:
+        handle.bone = found[0].name
 
 
 class MeshOperator:

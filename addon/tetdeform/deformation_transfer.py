@@ -203,8 +203,8 @@ class TransferRun:
             self.target = Side.bound(obj, "target")
         anchors = None
         if obj.tetdeform.anchor_group:
-            anchors = shapes.anchor_vertices(obj, self.target.embedding,
-                                             obj.tetdeform.anchor_group)
+            anchors = shapes.anchor_vertices(obj, self.target.embedding, obj.tetdeform,
+                                             "anchor_group")
         shapes_to_do = [(f"the key '{name}'", points) for name, points in keys]
         for cache in self.caches:
             shapes_to_do += [(f"frame {cache.start + i * cache.rate:g} of {cache.modifier}", points)

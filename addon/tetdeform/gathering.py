@@ -22,8 +22,9 @@ class Reads:
     def solve_mesh(self, _obj, frame, object_mesh):
         return frame.tet_mesh(object_mesh)
 
-    def group(self, obj, name, role):
-        return common.group_members(obj, name, role)
+    def group(self, obj, owner, attribute, role):
+        """common.group_members of the vertex group owner.<attribute> names."""
+        return common.group_members(obj, owner, attribute, role)
 
 
 class CachedReads(Reads):
@@ -48,14 +49,14 @@ class CachedReads(Reads):
         return self._once(("mesh", obj.as_pointer(), frame.linear.tobytes()),
                           lambda: super(CachedReads, self).solve_mesh(obj, frame, object_mesh))
 
-    def group(self, obj, name, role):
-        return self._once(("group", obj.as_pointer(), name),
-                          lambda: super(CachedReads, self).group(obj, name, role))
+    def group(self, obj, owner, attribute, role):
+        return self._once(("group", owner.as_pointer(), attribute),
+                          lambda: super(CachedReads, self).group(obj, owner, attribute, role))
 
 
 def control_motion(obj, handle):
     """helpers.handle_transform of the handle, refused when its control is missing, deleted,
-    names a missing bone, or mirrors or flattens the handle."""
+    names a missing bone (a renamed one is followed), or mirrors or flattens the handle."""
     name = handle.vertex_group
     control = handle.control
     if control is None:
@@ -64,6 +65,7 @@ def control_motion(obj, handle):
     if not control.users_scene:  # deleted (X) but kept alive by the handle's pointer
         raise UserError(f"The control '{control.name}' of handle '{name}' is in no scene (was it "
                         "deleted?): pick another control")
+    common.follow_bone(handle)
     try:
         motion = helpers.handle_transform(obj, handle)
     except KeyError:
@@ -95,7 +97,7 @@ def object_handles(obj, frame, rest, reads):
         if not handle.vertex_group:
             raise UserError(f"Handle {number} has no vertex group")
         motion = control_motion(obj, handle)
-        members, weights = reads.group(obj, handle.vertex_group, "handle")
+        members, weights = reads.group(obj, handle, "vertex_group", "handle")
         transform = frame.transform(motion)
         pivot = frame.points(rest[members]).mean(axis=0)
         levels = np.round(weights * _WEIGHT_LEVELS).astype(int)
@@ -149,7 +151,7 @@ def _scale_axes(obj, frame):
 def _scale_region(obj, frame, mesh, embedding, reads):
     """Per-tet scale targets (#T, 3, 3) of the Scale Region group (Fig. 5)."""
     settings = obj.tetdeform
-    members, weights = reads.group(obj, settings.scale_group, "scale region")
+    members, weights = reads.group(obj, settings, "scale_group", "scale region")
     painted = np.zeros(len(obj.data.vertices))
     painted[members] = weights
     on_tets = regions.tet_vertex_weights(mesh, painted, embedding)
@@ -158,21 +160,21 @@ def _scale_region(obj, frame, mesh, embedding, reads):
 
 
 def _check_result_key(obj):
-    name = obj.tetdeform.result_shape_key
-    keys = obj.data.shape_keys
     """Refuses a Result Key name the result must not be written to: Basis's, or a key the
     add-on did not write (it would be overwritten)."""
+    name = obj.tetdeform.result_shape_key
+    keys = obj.data.shape_keys
     if not name or (keys is not None and keys.reference_key.name == name):
         raise UserError("Choose a result shape key name other than the Basis key's")
-
-
-def _warm_start(problem_mesh, frame, names, start):
-    """(start positions, from_transforms) in the solve frame `frame`, continuing from an earlier
     key = keys.key_blocks.get(name) if keys is not None else None
     if key is not None and not results.is_written(obj, key):
         raise UserError(f"The shape key '{name}' of '{obj.name}' was not written by TetDeform "
                         "(made or edited by hand): the result would overwrite it. Rename that "
                         "key, or choose another Result Key name in the Solve panel")
+
+
+def _warm_start(problem_mesh, frame, names, start):
+    """(start positions, from_transforms) in the solve frame `frame`, continuing from an earlier
     result of the same bind: solved in the object's solve frame then, which differs when the
     object turned or scaled since (a rig's root carrying it)."""
     if not isinstance(start, api.DeformResult):
@@ -222,8 +224,8 @@ def gather_inputs(obj, reads=None):
     mesh = reads.solve_mesh(obj, frame, object_mesh)
     anchors = None
     if settings.anchor_group:
-        members, weights = reads.group(obj, settings.anchor_group, "anchor")
-        anchors = members[weights >= common.ANCHOR_WEIGHT]
+        members, weights = reads.group(obj, settings, "anchor_group", "anchor")
+        anchors = common.held_anchors(obj, settings.anchor_group, members, weights)
     names, groups, targets = object_handles(obj, frame, rest, reads)
     if settings.handle_shape_key:
         vertices, positions = _shape_key_handles(obj, rest)

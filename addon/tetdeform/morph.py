@@ -57,9 +57,10 @@ class TetDeformMorphSettings(PropertyGroup):
     max_inbetweens: IntProperty(name="Max In-betweens", default=64, min=1, max=500,
                                 description="At most this many in-betweens between each two "
                                             "shapes, each a shape key")
-    anchor_group: StringProperty(name="Anchors", description="Vertex group held at the blend of "
-                                 "its positions in the shapes (optional: without anchors the "
-                                 "morph is aligned rigidly to the blend)")
+    anchor_group: StringProperty(name="Anchors", update=common.group_update("anchor_group"),
+                                 description="Vertex group held at the blend of its positions "
+                                 "in the shapes (optional: without anchors the morph is aligned "
+                                 "rigidly to the blend)")
     name: StringProperty(name="Name", default=DEFAULT_NAME,
                          description="The slider (a custom property of the object) and the "
                                      "prefix of the in-between keys; morphing again replaces "
@@ -222,7 +223,7 @@ class MorphRun:
         self.frame = common.solve_frame(obj)
         mesh = self.frame.tet_mesh(object_mesh)
         chain = surface_shapes(obj, rest)
-        anchors = (shapes.anchor_vertices(obj, embedding, settings.anchor_group)
+        anchors = (shapes.anchor_vertices(obj, embedding, settings, "anchor_group")
                    if settings.anchor_group else None)
         solve = obj.tetdeform
         if solve.metric not in ('LSD', 'IMR'):

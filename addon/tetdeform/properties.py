@@ -6,31 +6,44 @@ from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProp
                        FloatVectorProperty, IntProperty, PointerProperty, StringProperty)
 from bpy.types import PropertyGroup
 
-from . import api, helpers, mesher
+from . import api, common, helpers, mesher
 
 _IDENTITY = tuple(tuple(float(row == column) for column in range(4)) for row in range(4))
 _ZERO = tuple(tuple(0.0 for _column in range(4)) for _row in range(4))
 
 
-def _control_changed(self, _context):
+def _record_rest(handle):
     # Like the Hook modifier: the handle follows the control relative to where it is now.
-    if self.control is not None:
+    if handle.control is not None:
         try:
-            helpers.record_rest(self)
+            helpers.record_rest(handle)
         except KeyError:  # a bone not typed in full yet: Solve names it
             pass
+
+
+def _control_changed(self, _context):
+    _record_rest(self)
+    common.note_bone(self)
+
+
+def _bone_changed(self, _context):
+    # The same bone under its new name (picked again after a rename, or followed by
+    # common.follow_bone) keeps the rest pose: recorded now, a posed bone would deform nothing.
+    if not common.note_bone(self):
+        _record_rest(self)
 
 
 class TetDeformHandle(PropertyGroup):
     """A handle: the vertices of a group follow a control object's transform."""
     vertex_group: StringProperty(
-        name="Vertex Group", description="Vertices this handle moves; a vertex of weight w "
-                                         "follows the fraction w of the control's motion")
+        name="Vertex Group", update=common.group_update("vertex_group"),
+        description="Vertices this handle moves; a vertex of weight w follows the fraction w of "
+                    "the control's motion")
     control: PointerProperty(
         name="Control", type=bpy.types.Object, update=_control_changed,
         description="Object (usually an Empty) whose motion since bind moves the handle vertices")
     bone: StringProperty(
-        name="Bone", update=_control_changed,
+        name="Bone", update=_bone_changed,
         description="With an armature as the control: the bone whose pose moves the handle")
     bind_matrix: FloatVectorProperty(
         name="Bind Matrix", size=(4, 4), subtype='MATRIX', default=_IDENTITY,
@@ -70,8 +83,8 @@ class TetDeformSettings(PropertyGroup):
 
     # --- anchors and handles ---
     anchor_group: StringProperty(
-        name="Anchors", description="Vertex group of vertices that stay put (those of weight "
-                                    "0.5 and more)")
+        name="Anchors", update=common.group_update("anchor_group"),
+        description="Vertex group of vertices that stay put (those of weight 0.5 and more)")
     handles: CollectionProperty(type=TetDeformHandle)
     active_handle: IntProperty(name="Active Handle", default=0)
     handle_shape_key: StringProperty(
@@ -80,8 +93,9 @@ class TetDeformSettings(PropertyGroup):
 
     # --- scale region (Fig. 5: a part that prefers to grow or shrink) ---
     scale_group: StringProperty(
-        name="Scale Region", description="Vertex group whose tets prefer to grow by Scale "
-                                         "(weights blend from no change at 0 to Scale at 1)")
+        name="Scale Region", update=common.group_update("scale_group"),
+        description="Vertex group whose tets prefer to grow by Scale (weights blend from no "
+                    "change at 0 to Scale at 1)")
     scale_factors: FloatVectorProperty(
         name="Scale", size=3, default=(1.5, 1.5, 1.5), min=0.01, soft_max=4.0,
         description="Growth of the region along the three axes (1: unchanged)")

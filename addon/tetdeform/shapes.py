@@ -66,11 +66,11 @@ def _refusal(label, error):
     return f"No flip-free tets fill {label}: {error}. Nothing was changed"
 
 
-def anchor_vertices(obj, embedding, name):
-    """Tet vertices held by the anchor group: its vertices (mesh bind) or the cage vertices of
-    the tets holding them (cage bind)."""
-    members, weights = common.group_members(obj, name, "anchor")
-    members = members[weights >= common.ANCHOR_WEIGHT]
+def anchor_vertices(obj, embedding, owner, attribute):
+    """Tet vertices held by the anchor group owner.<attribute> names: its vertices (mesh bind)
+    or the cage vertices of the tets holding them (cage bind)."""
+    members, weights = common.group_members(obj, owner, attribute, "anchor")
+    members = common.held_anchors(obj, getattr(owner, attribute), members, weights)
     if embedding is None:
         return members
     vertices, bary = embedding.points(members)

@@ -74,6 +74,26 @@ def delete_key_by_hand(obj, name):
         drivers.remove(copy)
 
 
+def armature(name):
+    """An armature with a bone Root (0,0,0)->(0,0,1) and its child Tip (0,0,4)->(0,0,5), its pose
+    bones turned by Euler angles."""
+    data = bpy.data.armatures.new(name)
+    rig = bpy.data.objects.new(name, data)
+    bpy.context.collection.objects.link(rig)
+    scene.activate(rig)
+    bpy.ops.object.mode_set(mode='EDIT')
+    root = data.edit_bones.new("Root")
+    root.head, root.tail = (0, 0, 0), (0, 0, 1)
+    tip = data.edit_bones.new("Tip")
+    tip.head, tip.tail = (0, 0, 4), (0, 0, 5)
+    tip.parent = root
+    bpy.ops.object.mode_set(mode='OBJECT')
+    for bone in rig.pose.bones:
+        bone.rotation_mode = 'XYZ'
+    bpy.context.view_layer.update()
+    return rig
+
+
 def check(condition, message):
     if not condition:
         raise AssertionError(message)

@@ -126,25 +126,6 @@ def parented_control_bakes_undeformed():
     check(worst < REST_TOLERANCE, f"every baked frame is the rest shape ({worst:.2g})")
 
 
-def armature(name, parent_bar=None):
-    """An armature with a bone Root (0,0,0)->(0,0,1) and its child Tip (0,0,4)->(0,0,5)."""
-    data = bpy.data.armatures.new(name)
-    rig = bpy.data.objects.new(name, data)
-    bpy.context.collection.objects.link(rig)
-    scene.activate(rig)
-    bpy.ops.object.mode_set(mode='EDIT')
-    root = data.edit_bones.new("Root")
-    root.head, root.tail = (0, 0, 0), (0, 0, 1)
-    tip = data.edit_bones.new("Tip")
-    tip.head, tip.tail = (0, 0, 4), (0, 0, 5)
-    tip.parent = root
-    bpy.ops.object.mode_set(mode='OBJECT')
-    for bone in rig.pose.bones:
-        bone.rotation_mode = 'XYZ'
-    bpy.context.view_layer.update()
-    return rig
-
-
 def bone_motion(rig, bone, rest_world):
     """The bone's world motion since rest_world, from its pose matrix (numpy 4x4)."""
     return np.array(rig.matrix_world @ rig.pose.bones[bone].matrix) @ np.linalg.inv(rest_world)
@@ -169,7 +150,7 @@ def boned_bar(name):
     handle driven by Tip)."""
     scene.clear_scene()
     bar = small_bar(name)
-    rig = armature("Rig")
+    rig = support.armature("Rig")
     rest_tip = np.array(rig.matrix_world @ rig.pose.bones["Tip"].matrix)
     return bar, positions(bar).copy(), rig, rest_tip, bone_handle(bar, rig, "Tip")
 
@@ -234,7 +215,7 @@ def empty_on_bone_still_works():
     scene.clear_scene()
     bar = small_bar("EmptyOnBone")
     rest = positions(bar).copy()
-    rig = armature("Rig")
+    rig = support.armature("Rig")
     empty = scene.add_handle(bar, "Top")
     parent_keep_transform(empty, rig, bone="Tip")
     rest_empty = np.array(empty.matrix_world)
