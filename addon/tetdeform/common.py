@@ -3,6 +3,7 @@
 Object Mode around an edit, vertex-group reads and the operators' poll; every workflow
 (Bind and Solve, Bake, Morph, Transfer, Learning, Live) stands on it and it on none."""
 import contextlib
+import json
 
 import bpy
 import numpy as np
@@ -132,32 +133,31 @@ def solve_frame(obj):
         raise UserError(message[:1].upper() + message[1:]) from None
 
 
-# Beside each vertex group or bone name the settings hold (an ID property of the settings):
-# what identifies the group or bone when that name is gone, so that a rename is followed, as
-# Blender's own modifiers and constraints follow it (it renames their strings, not an add-on's).
-IDENTITIES = "_tetdeform_identities"
+# Beside each vertex group or bone name setting `x` the settings hold `x_identity` (JSON, ""
+# for none): what identifies the group or bone when that name is gone, so that a rename is
+# followed, as Blender's own modifiers and constraints follow it (it renames their strings, not
+# an add-on's). A declared property, not a custom one: Blender 5 keeps no custom properties on
+# an add-on's property groups.
+IDENTITY = "{}_identity"
 
 
 def _identity(owner, attribute):
-    identities = owner.get(IDENTITIES)
-    return None if identities is None else identities.get(attribute)
+    stored = getattr(owner, IDENTITY.format(attribute))
+    return json.loads(stored) if stored else None
 
 
 def _remember(owner, attribute, identity):
-    """Stores identity (a dict, or None to forget) for owner.<attribute>."""
-    if IDENTITIES not in owner:
-        owner[IDENTITIES] = {}
-    identities = owner[IDENTITIES]
-    if identity is not None:
-        identities[attribute] = identity
-    elif attribute in identities:
-        del identities[attribute]
+    """Stores identity (a dict, or None to forget) for owner.<attribute>, when it changed (a
+    write tags the object for an update)."""
+    stored = json.dumps(identity) if identity is not None else ""
+    if getattr(owner, IDENTITY.format(attribute)) != stored:
+        setattr(owner, IDENTITY.format(attribute), stored)
 
 
 def _group_identity(group, members):
     # The index stays through a rename; the members tell a group deleted (another one then
     # takes its index) from one renamed.
-    return {"index": group.index, "members": helpers.fingerprint(members)}
+    return {"index": int(group.index), "members": helpers.fingerprint(members)}
 
 
 def note_group(obj, owner, attribute):
@@ -231,11 +231,12 @@ def held_anchors(obj, name, members, weights):
 def _bone_identity(bone):
     # The rest matrix (armature space) stays through a rename, and is the bone's own unless
     # bones lie on each other (then a rename is not followed).
-    return {"name": bone.name, "rest": [value for row in bone.matrix_local for value in row]}
+    return {"name": bone.name,
+            "rest": [float(value) for row in bone.matrix_local for value in row]}
 
 
 def _bone_matches(bone, identity):
-    rest = np.array(identity["rest"][:], dtype=np.float64).reshape(4, 4)
+    rest = np.array(identity["rest"], dtype=np.float64).reshape(4, 4)
     return np.allclose(np.array(bone.matrix_local), rest, rtol=0.0, atol=1e-6)
 
 

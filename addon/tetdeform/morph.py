@@ -61,6 +61,7 @@ class TetDeformMorphSettings(PropertyGroup):
                                  description="Vertex group held at the blend of its positions "
                                  "in the shapes (optional: without anchors the morph is aligned "
                                  "rigidly to the blend)")
+    anchor_group_identity: StringProperty(options={'HIDDEN'})  # common.IDENTITY
     name: StringProperty(name="Name", default=DEFAULT_NAME,
                          description="The slider (a custom property of the object) and the "
                                      "prefix of the in-between keys; morphing again replaces "

@@ -39,12 +39,14 @@ class TetDeformHandle(PropertyGroup):
         name="Vertex Group", update=common.group_update("vertex_group"),
         description="Vertices this handle moves; a vertex of weight w follows the fraction w of "
                     "the control's motion")
+    vertex_group_identity: StringProperty(options={'HIDDEN'})  # common.IDENTITY
     control: PointerProperty(
         name="Control", type=bpy.types.Object, update=_control_changed,
         description="Object (usually an Empty) whose motion since bind moves the handle vertices")
     bone: StringProperty(
         name="Bone", update=_bone_changed,
         description="With an armature as the control: the bone whose pose moves the handle")
+    bone_identity: StringProperty(options={'HIDDEN'})
     bind_matrix: FloatVectorProperty(
         name="Bind Matrix", size=(4, 4), subtype='MATRIX', default=_IDENTITY,
         description="World matrix of the control (or its bone) when it was bound")
@@ -85,6 +87,7 @@ class TetDeformSettings(PropertyGroup):
     anchor_group: StringProperty(
         name="Anchors", update=common.group_update("anchor_group"),
         description="Vertex group of vertices that stay put (those of weight 0.5 and more)")
+    anchor_group_identity: StringProperty(options={'HIDDEN'})  # common.IDENTITY
     handles: CollectionProperty(type=TetDeformHandle)
     active_handle: IntProperty(name="Active Handle", default=0)
     handle_shape_key: StringProperty(
@@ -96,6 +99,7 @@ class TetDeformSettings(PropertyGroup):
         name="Scale Region", update=common.group_update("scale_group"),
         description="Vertex group whose tets prefer to grow by Scale (weights blend from no "
                     "change at 0 to Scale at 1)")
+    scale_group_identity: StringProperty(options={'HIDDEN'})
     scale_factors: FloatVectorProperty(
         name="Scale", size=3, default=(1.5, 1.5, 1.5), min=0.01, soft_max=4.0,
         description="Growth of the region along the three axes (1: unchanged)")
