@@ -70,10 +70,11 @@ def first_non_finite(points):
     return int(np.argmax(bad)) if bad.any() else None
 
 
-def fingerprint(points):
-    """A checksum of exact positions: tells cheaply (panel redraws) whether any vertex moved."""
+def fingerprint(points, dtype=np.float64):
+    """A checksum of exact positions: tells cheaply (panel redraws) whether any vertex moved.
+    dtype: what they are exact in (float32 for a shape key's, half the bytes to read)."""
     # A string: ID properties hold signed 32-bit integers only.
-    return f"{zlib.crc32(np.ascontiguousarray(points, dtype=np.float64).tobytes()):08x}"
+    return f"{zlib.crc32(np.ascontiguousarray(points, dtype=dtype).tobytes()):08x}"
 
 
 def shape_key_positions(key_block):

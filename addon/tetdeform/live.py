@@ -119,7 +119,9 @@ class LiveSession:
         points = self.session.points(out=self._points)
         np.matmul(points[:len(self._object)], self._to_object, out=self._object,
                   casting='same_kind')
-        results.write_result_key(obj, self._object)
+        # Recorded as the add-on's once, by finish(): a checksum per update would take 2 ms of
+        # the 25 ms budget on 99k vertices.
+        helpers.write_shape_key(obj, obj.tetdeform.result_shape_key, self._object)
 
     def _write_settled(self, obj):
         """The settled shape as Solve writes it: the key, the heat map and the figures."""
@@ -142,6 +144,9 @@ class LiveSession:
             self._write(obj)
         if not self.settled:
             self._write_settled(obj)
+        keys = obj.data.shape_keys
+        if keys is not None and obj.tetdeform.result_shape_key in keys.key_blocks:
+            results.record_result_key(obj)  # what the updates wrote, also when refused
         return self.message
 
     def median_ms(self):

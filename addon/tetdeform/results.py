@@ -79,15 +79,21 @@ def result_object_points(obj, result):
     return result.problem.solve_frame.object_points(result.points[:count])
 
 
-def write_result_key(obj, positions):
-    """Writes positions (#V, 3, object space) as obj's result key and records them as the
-    add-on's (is_written)."""
-    points = np.ascontiguousarray(positions, dtype=np.float32)
-    helpers.write_shape_key(obj, obj.tetdeform.result_shape_key, points)
+def record_result_key(obj):
+    """Records obj's result key as it is now as what the add-on wrote there (is_written)."""
     keys = obj.data.shape_keys
+    name = obj.tetdeform.result_shape_key
     if WRITTEN_KEYS not in keys:
         keys[WRITTEN_KEYS] = {}
-    keys[WRITTEN_KEYS][obj.tetdeform.result_shape_key] = helpers.fingerprint(points)
+    keys[WRITTEN_KEYS][name] = helpers.fingerprint(
+        helpers.shape_key_positions(keys.key_blocks[name]), np.float32)
+
+
+def write_result_key(obj, positions):
+    """Writes positions (#V, 3, object space) as obj's result key and records them as the
+    add-on's."""
+    helpers.write_shape_key(obj, obj.tetdeform.result_shape_key, positions)
+    record_result_key(obj)
 
 
 def is_written(obj, key):
@@ -98,7 +104,8 @@ def is_written(obj, key):
     written = obj.data.shape_keys.get(WRITTEN_KEYS)
     if written is None:
         return obj.tetdeform.has_stats and key.name == obj.tetdeform.result_shape_key
-    return written.get(key.name) == helpers.fingerprint(helpers.shape_key_positions(key))
+    return written.get(key.name) == helpers.fingerprint(helpers.shape_key_positions(key),
+                                                        np.float32)
 
 
 def apply_result(obj, problem, result):

@@ -199,7 +199,7 @@ def linked_objects_refused():
 def sculpted_key_kept():
     print("rigdata 7: a sculpted key named like the Result Key is never overwritten")
     scene.clear_scene()
-    obj, rest, _empty = lifted_bar("Sculpted")
+    obj, rest, empty = lifted_bar("Sculpted")
     obj.shape_key_add(name="Basis")
     sculpt = obj.shape_key_add(name="TetDeform", from_mix=False)
     sculpted = rest + [0.65, 0.0, 0.0] * (rest[:, 2:3] > 2.0)
@@ -226,6 +226,20 @@ def sculpted_key_kept():
         check_solve_inverted(obj)
     kept = np.abs(positions(obj, "Sculpt") - sculpted).max()
     check(kept < 1e-6, f"the sculpt is as it was ({kept:.2g})")
+
+    print("rigdata 7: what Live wrote is the add-on's too")
+    empty.location.z += 0.5
+    bpy.context.view_layer.update()
+    session = live.LiveSession(obj)
+    for _ in range(3):
+        session.update(0.05)
+    session.finish()
+    result = obj.data.shape_keys.key_blocks["TetDeform"]
+    check(addon.results.is_written(obj, result), "Live's key is recorded as the add-on's")
+    empty.location.z -= 0.5
+    bpy.context.view_layer.update()
+    scene.solve(obj)
+    check_solve_inverted(obj)
     top = group(obj, "Top")
     rise = (evaluated(obj)[top] - rest[top])[:, 2].min()
     check(abs(rise - LIFT) < 1e-5, f"the shown top rose by {rise:.6f}")
