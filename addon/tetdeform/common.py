@@ -260,19 +260,26 @@ def note_bone(handle):
     return renamed
 
 
-def follow_bone(handle):
-    """Follows a rename of the handle's bone: when its armature has no bone of that name, the
-    one bone with the remembered rest matrix is stored as the handle's bone (its rest pose
-    stays: note_bone). Nothing when there is none."""
+def current_bone(handle):
+    """The name the handle's bone has now in its armature: handle.bone, or when no bone has
+    that name the one bone with the remembered rest matrix (renamed since); None when there is
+    none (or no bone is named)."""
     bones = _armature_bones(handle)
-    if bones is None or handle.bone in bones:
-        return
+    if bones is None:
+        return None
+    if handle.bone in bones:
+        return handle.bone
     identity = _identity(handle, "bone")
-    if identity is None:
-        return
-    found = [bone for bone in bones if _bone_matches(bone, identity)]
-    if len(found) == 1:
-        handle.bone = found[0].name
+    found = [] if identity is None else [b for b in bones if _bone_matches(b, identity)]
+    return found[0].name if len(found) == 1 else None
+
+
+def follow_bone(handle):
+    """Follows a rename of the handle's bone: current_bone is stored as the handle's bone (its
+    rest pose stays: note_bone)."""
+    name = current_bone(handle)
+    if name is not None and name != handle.bone:
+        handle.bone = name
 
 
 class MeshOperator:

@@ -4,7 +4,7 @@ each workflow has its own panel in its module, and panels.py holds what they all
 import bpy
 from bpy.types import Panel, UIList
 
-from . import animation_io, api, binding, helpers, panels, stored_bind
+from . import animation_io, api, binding, common, helpers, panels, stored_bind
 
 
 class OBJECT_UL_tetdeform_handles(UIList):
@@ -16,8 +16,9 @@ class OBJECT_UL_tetdeform_handles(UIList):
         if missing:
             row.label(text="(no control)", icon='EMPTY_AXIS')
         elif item.control.type == 'ARMATURE' and item.bone:
-            row.alert = item.bone not in item.control.data.bones
-            row.label(text=f"{item.control.name}: {item.bone}", icon='BONE_DATA')
+            bone = common.current_bone(item)  # a renamed bone is followed: its new name
+            row.alert = bone is None
+            row.label(text=f"{item.control.name}: {bone or item.bone}", icon='BONE_DATA')
         else:
             row.label(text=item.control.name, icon='EMPTY_AXIS')
 

@@ -245,7 +245,6 @@ def sculpted_key_kept():
     check(abs(rise - LIFT) < 1e-5, f"the shown top rose by {rise:.6f}")
 
     print("rigdata 7: the add-on's key edited by hand is kept too")
-    result = obj.data.shape_keys.key_blocks["TetDeform"]
     edited = positions(obj, "TetDeform") + [0.0, 0.3, 0.0]
     result.data.foreach_set("co", edited.astype(np.float32).ravel())
     expect_error(bpy.ops.object.tetdeform_solve, "was not written by TetDeform")
@@ -308,6 +307,8 @@ def renames_followed():
     obj, rest, arm, rest_tip = boned_bar()
     pose(arm, "Tip", 40.0)
     arm.data.bones["Tip"].name = "Forearm"
+    check(addon.common.current_bone(obj.tetdeform.handles[0]) == "Forearm",
+          "the handle list shows the bone's new name before any solve")
     solved_on_bone(obj, rest, arm, "Forearm", rest_tip, "bone renamed")
     check(obj.tetdeform.handles[0].bone == "Forearm", "the handle names the bone's new name")
     obj.vertex_groups["Top"].name = "Hand"
