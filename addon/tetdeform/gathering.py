@@ -4,7 +4,7 @@ their motion relative to the object, weights, a shape key), a scale region and t
 examples, in the solve frame; every problem as a UserError."""
 import numpy as np
 
-from . import api, common, example_poses, helpers, regions, skinning, stored_bind
+from . import api, common, example_poses, helpers, regions, results, skinning, stored_bind
 from .common import UserError
 
 
@@ -22,8 +22,9 @@ class Reads:
     def solve_mesh(self, _obj, frame, object_mesh):
         return frame.tet_mesh(object_mesh)
 
-    def group(self, obj, name, role):
-        return common.group_members(obj, name, role)
+    def group(self, obj, owner, attribute, role):
+        """common.group_members of the vertex group owner.<attribute> names."""
+        return common.group_members(obj, owner, attribute, role)
 
     def weights(self, obj):
         return skinning.Weights(obj)
@@ -61,9 +62,9 @@ class CachedReads(Reads):
         return self._once(("mesh", obj.as_pointer(), frame.linear.tobytes()),
                           lambda: super(CachedReads, self).solve_mesh(obj, frame, object_mesh))
 
-    def group(self, obj, name, role):
-        return self._once(("group", obj.as_pointer(), name),
-                          lambda: super(CachedReads, self).group(obj, name, role))
+    def group(self, obj, owner, attribute, role):
+        return self._once(("group", owner.as_pointer(), attribute),
+                          lambda: super(CachedReads, self).group(obj, owner, attribute, role))
 
     def weights(self, obj):
         """The vertex weights, read once: the pose changes from frame to frame, they do not."""
@@ -73,7 +74,7 @@ class CachedReads(Reads):
 
 def control_motion(obj, handle):
     """helpers.handle_transform of the handle, refused when its control is missing, deleted,
-    names a missing bone, or mirrors or flattens the handle."""
+    names a missing bone (a renamed one is followed), or mirrors or flattens the handle."""
     name = handle.vertex_group
     control = handle.control
     if control is None:
@@ -82,6 +83,7 @@ def control_motion(obj, handle):
     if not control.users_scene:  # deleted (X) but kept alive by the handle's pointer
         raise UserError(f"The control '{control.name}' of handle '{name}' is in no scene (was it "
                         "deleted?): pick another control")
+    common.follow_bone(handle)
     try:
         motion = helpers.handle_transform(obj, handle)
     except KeyError:
@@ -113,7 +115,7 @@ def object_handles(obj, frame, rest, reads):
         if not handle.vertex_group:
             raise UserError(f"Handle {number} has no vertex group")
         motion = control_motion(obj, handle)
-        members, weights = reads.group(obj, handle.vertex_group, "handle")
+        members, weights = reads.group(obj, handle, "vertex_group", "handle")
         transform = frame.transform(motion)
         pivot = frame.points(rest[members]).mean(axis=0)
         levels = np.round(weights * _WEIGHT_LEVELS).astype(int)
@@ -167,7 +169,7 @@ def _scale_axes(obj, frame):
 def _scale_region(obj, frame, mesh, embedding, reads):
     """Per-tet scale targets (#T, 3, 3) of the Scale Region group (Fig. 5)."""
     settings = obj.tetdeform
-    members, weights = reads.group(obj, settings.scale_group, "scale region")
+    members, weights = reads.group(obj, settings, "scale_group", "scale region")
     painted = np.zeros(len(obj.data.vertices))
     painted[members] = weights
     on_tets = regions.tet_vertex_weights(mesh, painted, embedding)
@@ -183,8 +185,8 @@ def constraint_groups(obj, frame, rest, reads, skin):
     settings = obj.tetdeform
     anchors = None
     if settings.anchor_group:
-        members, weights = reads.group(obj, settings.anchor_group, "anchor")
-        anchors = members[weights >= common.ANCHOR_WEIGHT]
+        members, weights = reads.group(obj, settings, "anchor_group", "anchor")
+        anchors = common.held_anchors(obj, settings.anchor_group, members, weights)
     names, groups, targets = object_handles(obj, frame, rest, reads)
     if settings.handle_shape_key:
         vertices, positions = _shape_key_handles(obj, rest)
@@ -201,10 +203,17 @@ def constraint_groups(obj, frame, rest, reads, skin):
 
 
 def _check_result_key(obj):
+    """Refuses a Result Key name the result must not be written to: Basis's, or a key the
+    add-on did not write (it would be overwritten)."""
     name = obj.tetdeform.result_shape_key
     keys = obj.data.shape_keys
     if not name or (keys is not None and keys.reference_key.name == name):
         raise UserError("Choose a result shape key name other than the Basis key's")
+    key = keys.key_blocks.get(name) if keys is not None else None
+    if key is not None and not results.is_written(obj, key):
+        raise UserError(f"The shape key '{name}' of '{obj.name}' was not written by TetDeform "
+                        "(made or edited by hand): the result would overwrite it. Rename that "
+                        "key, or choose another Result Key name in the Solve panel")
 
 
 def _warm_start(problem_mesh, frame, names, start):

@@ -129,6 +129,8 @@ class LiveSession:
         else:
             np.matmul(points[:len(self._object)], self._to_object, out=self._object,
                       casting='same_kind')
+        # Recorded as the add-on's once, by finish(): a checksum per update would take 2 ms of
+        # the 25 ms budget on 99k vertices.
         helpers.write_shape_key(obj, obj.tetdeform.result_shape_key, self._object)
 
     def _write_settled(self, obj):
@@ -152,6 +154,9 @@ class LiveSession:
             self._write(obj)
         if not self.settled:
             self._write_settled(obj)
+        keys = obj.data.shape_keys
+        if keys is not None and obj.tetdeform.result_shape_key in keys.key_blocks:
+            results.record_result_key(obj)  # what the updates wrote, also when refused
         return self.message
 
     def median_ms(self):
@@ -171,6 +176,7 @@ class OBJECT_OT_tetdeform_live(common.MeshOperator, Operator):
     bl_idname = "object.tetdeform_live"
     bl_label = "Live"
     bl_options = {'REGISTER', 'UNDO'}
+    writes_object = False
 
     def execute(self, context):
         self.report({'ERROR'}, "Live needs a window (scripts drive tetdeform.live.LiveSession)")
@@ -179,7 +185,7 @@ class OBJECT_OT_tetdeform_live(common.MeshOperator, Operator):
     def invoke(self, context, _event):
         if context.window is None:
             return self.execute(context)
-        obj = common.mesh_object(context)
+        obj = common.mesh_object(context, self.writes_object)
         running = _RUNNING.get(obj.name)
         if running is not None:  # the toggle: the running operator leaves at its next tick
             running.stop_requested = True
