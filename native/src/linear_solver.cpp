@@ -78,6 +78,97 @@ void symmetricProduct(const SparseMatrix& A, const Eigen::VectorXd& x, Eigen::Ve
   }
 }
 
+GalerkinProduct::GalerkinProduct(SparseMatrix P) : P_(std::move(P)) {
+  P_.makeCompressed();
+  Pt_ = P_.transpose();
+}
+
+void GalerkinProduct::analyze(const SparseMatrix& A) {
+  outer_.assign(A.outerIndexPtr(), A.outerIndexPtr() + A.cols() + 1);
+  inner_.assign(A.innerIndexPtr(), A.innerIndexPtr() + A.nonZeros());
+  const int nc = static_cast<int>(P_.cols());
+  const int *p_outer = P_.outerIndexPtr(), *p_inner = P_.innerIndexPtr();
+  const int *t_outer = Pt_.outerIndexPtr(), *t_inner = Pt_.innerIndexPtr();
+  std::vector<int> mark(A.rows(), -1), coarse_mark(nc, -1), lower;
+  std::vector<int> ac_outer(nc + 1, 0), ac_inner;
+  ap_start_.assign(1, 0);
+  ap_rows_.clear();
+  for (int d = 0; d < nc; ++d) {
+    const size_t first = ap_rows_.size();
+    for (int q = p_outer[d]; q < p_outer[d + 1]; ++q)
+      for (int k = outer_[p_inner[q]]; k < outer_[p_inner[q] + 1]; ++k)
+        if (mark[inner_[k]] != d) {
+          mark[inner_[k]] = d;
+          ap_rows_.push_back(inner_[k]);
+        }
+    std::sort(ap_rows_.begin() + first, ap_rows_.end());
+    ap_start_.push_back(static_cast<int>(ap_rows_.size()));
+    lower.clear();
+    for (size_t q = first; q < ap_rows_.size(); ++q)
+      for (int r = t_outer[ap_rows_[q]]; r < t_outer[ap_rows_[q] + 1]; ++r)
+        if (const int c = t_inner[r]; c >= d && coarse_mark[c] != d) {
+          coarse_mark[c] = d;
+          lower.push_back(c);
+        }
+    std::sort(lower.begin(), lower.end());
+    ac_inner.insert(ac_inner.end(), lower.begin(), lower.end());
+    ac_outer[d + 1] = static_cast<int>(ac_inner.size());
+  }
+  Ac_.resize(nc, nc);
+  Ac_.resizeNonZeros(static_cast<Eigen::Index>(ac_inner.size()));
+  std::copy(ac_outer.begin(), ac_outer.end(), Ac_.outerIndexPtr());
+  std::copy(ac_inner.begin(), ac_inner.end(), Ac_.innerIndexPtr());
+}
+
+const SparseMatrix& GalerkinProduct::compute(const SparseMatrix& A) {
+  if (!A.isCompressed()) {
+    SparseMatrix compressed = A;
+    compressed.makeCompressed();
+    return compute(compressed);
+  }
+  if (outer_.size() != static_cast<size_t>(A.cols() + 1) ||
+      inner_.size() != static_cast<size_t>(A.nonZeros()) ||
+      !std::equal(outer_.begin(), outer_.end(), A.outerIndexPtr()) ||
+      !std::equal(inner_.begin(), inner_.end(), A.innerIndexPtr()))
+    analyze(A);
+  const int nc = static_cast<int>(P_.cols());
+  const int *a_outer = A.outerIndexPtr(), *a_inner = A.innerIndexPtr();
+  const double* a_val = A.valuePtr();
+  const int *p_outer = P_.outerIndexPtr(), *p_inner = P_.innerIndexPtr();
+  const double* p_val = P_.valuePtr();
+  const int *t_outer = Pt_.outerIndexPtr(), *t_inner = Pt_.innerIndexPtr();
+  const double* t_val = Pt_.valuePtr();
+  const int *c_outer = Ac_.outerIndexPtr(), *c_inner = Ac_.innerIndexPtr();
+  double* c_val = Ac_.valuePtr();
+  // Eigen's order: column d of A P sums A(:, j) P(j, d) over j ascending, then column d of the
+  // product sums Pt(:, i) (A P)(i, d) over i ascending; both accumulate in dense columns.
+  const bool parallel = ap_rows_.size() >= 16 * static_cast<size_t>(kParallelMinimum);
+#pragma omp parallel if (parallel)
+  {
+    std::vector<double> ap(A.rows(), 0.0), ac(nc, 0.0);
+#pragma omp for schedule(dynamic, 8)
+    for (int d = 0; d < nc; ++d) {
+      for (int q = p_outer[d]; q < p_outer[d + 1]; ++q) {
+        const int j = p_inner[q];
+        const double w = p_val[q];
+        for (int k = a_outer[j]; k < a_outer[j + 1]; ++k) ap[a_inner[k]] += a_val[k] * w;
+      }
+      for (int q = ap_start_[d]; q < ap_start_[d + 1]; ++q) {
+        const int i = ap_rows_[q];
+        const double y = ap[i];
+        ap[i] = 0.0;
+        for (int r = t_outer[i]; r < t_outer[i + 1]; ++r)
+          if (t_inner[r] >= d) ac[t_inner[r]] += t_val[r] * y;
+      }
+      for (int q = c_outer[d]; q < c_outer[d + 1]; ++q) {
+        c_val[q] = ac[c_inner[q]];
+        ac[c_inner[q]] = 0.0;
+      }
+    }
+  }
+  return Ac_;
+}
+
 namespace {
 
 // BLAS on one thread while it is in scope. Measured here, OpenBLAS's OpenMP threads on CHOLMOD's
@@ -187,11 +278,14 @@ class BlockJacobi {
 // by the same Cholesky as the direct solver (its symbolic analysis kept across Newton steps).
 class CoarseCorrection {
  public:
+  void setSpace(SparseMatrix P) { galerkin_ = GalerkinProduct(std::move(P)); }
+  // True when a coarse space for A's unknowns is set.
+  bool fits(const SparseMatrix& A) const {
+    return galerkin_.P().cols() > 0 && galerkin_.P().rows() == A.rows();
+  }
   // False when Ac does not factor even with a diagonal shift: then it is not used.
-  bool compute(const SparseMatrix& A, const SparseMatrix& P, const SparseMatrix& Pt) {
-    P_ = &P;
-    Pt_ = &Pt;
-    const SparseMatrix Ac = SparseMatrix(Pt * (A * P)).triangularView<Eigen::Lower>();
+  bool compute(const SparseMatrix& A) {
+    const SparseMatrix& Ac = galerkin_.compute(A);
     // A grid node that reaches its few free vertices with tiny trilinear weights makes Ac
     // numerically semi-definite (on a 256 x 128 UV sphere: diagonal 3.7e-10 against 0.48, and
     // every factorization failed, leaving block Jacobi alone at 90-350 CG iterations a solve
@@ -200,11 +294,11 @@ class CoarseCorrection {
   }
   // z += P Ac^-1 P^T r.
   void add(const Eigen::VectorXd& r, Eigen::VectorXd& z) const {
-    z += *P_ * factor_->solveFactored(*Pt_ * r);
+    z += galerkin_.P() * factor_->solveFactored(galerkin_.Pt() * r);
   }
 
  private:
-  const SparseMatrix *P_ = nullptr, *Pt_ = nullptr;
+  GalerkinProduct galerkin_;
   std::unique_ptr<Cholesky> factor_ = std::make_unique<Cholesky>();
 };
 
@@ -245,10 +339,7 @@ int pcg(const Apply& K, const Precondition& M, const Eigen::VectorXd& b, Eigen::
 class ConjugateGradient : public LinearSolverBase {
  public:
   explicit ConjugateGradient(int max_it) : max_it_(max_it) {}
-  void setCoarseSpace(SparseMatrix P) override {
-    P_ = std::move(P);
-    Pt_ = P_.transpose();
-  }
+  void setCoarseSpace(SparseMatrix P) override { coarse_.setSpace(std::move(P)); }
   using LinearSolverBase::solve;
   bool solve(const SparseMatrix& A, const Eigen::MatrixXd& B, Eigen::MatrixXd& X,
              bool definite_only) override {
@@ -318,12 +409,11 @@ class ConjugateGradient : public LinearSolverBase {
     auto jacobi = std::make_shared<const BlockJacobi>(A);
     // The coarse operator is rebuilt only when CG has slowed down since its last rebuild: a
     // lagged one still preconditions well, and the Galerkin product costs several CG sweeps.
-    if (P_.rows() == A.rows() && P_.cols() > 0 &&
-        (!coarse_ok_ || last_iterations_ > 2 * fresh_iterations_)) {
-      coarse_ok_ = coarse_.compute(A, P_, Pt_);
+    if (coarse_.fits(A) && (!coarse_ok_ || last_iterations_ > 2 * fresh_iterations_)) {
+      coarse_ok_ = coarse_.compute(A);
       fresh_iterations_ = -1;
     }
-    const bool two_level = coarse_ok_ && P_.rows() == A.rows();
+    const bool two_level = coarse_ok_ && coarse_.fits(A);
     return [this, jacobi, two_level](const Eigen::VectorXd& r, Eigen::VectorXd& z) {
       jacobi->apply(r, z);
       if (two_level) coarse_.add(r, z);
@@ -336,7 +426,6 @@ class ConjugateGradient : public LinearSolverBase {
   }
 
   int max_it_;
-  SparseMatrix P_, Pt_;
   CoarseCorrection coarse_;
   bool coarse_ok_ = false;
   int fresh_iterations_ = 0;  // CG iterations of the first solve after the last rebuild

@@ -3,6 +3,7 @@
 #pragma once
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "assembly.h"
 
@@ -46,6 +47,30 @@ class LinearSolverBase {
 // #free / 64 nodes, per coordinate: P (3 #V by 3 #nodes), zero rows for fixed vertices, nodes no
 // free vertex uses dropped. The coarse space of CG's two-level preconditioner.
 SparseMatrix gridCoarseSpace(const Points& X, const std::vector<char>& fixed);
+
+// The coarse operator P^T A P (its lower triangle) of a fixed coarse space P, for matrices A of
+// one pattern: the pattern of A P and of the product is worked out once (again only when A's
+// pattern changes), then each compute() is one plain loop per coarse column, in parallel. It
+// makes the same sums in the same order as Eigen's Pt * (A * P), so the values are the same to
+// the last bit. On the 98k-tet bar edit (1 thread) a solve's two rebuilds took 0.14 s (0.09 of
+// it the analysis) against 0.5-0.7 s for Eigen's product, which works its pattern out each time.
+class GalerkinProduct {
+ public:
+  GalerkinProduct() = default;
+  explicit GalerkinProduct(SparseMatrix P);
+  // Lower triangle of P^T A P (A square, rows(A) == rows(P), full-stored or not: what is
+  // stored is what is multiplied, as in Eigen's product).
+  const SparseMatrix& compute(const SparseMatrix& A);
+  const SparseMatrix& P() const { return P_; }
+  const SparseMatrix& Pt() const { return Pt_; }
+
+ private:
+  // The patterns of A P (rows per coarse column, ascending) and of the product's lower triangle.
+  void analyze(const SparseMatrix& A);
+  SparseMatrix P_, Pt_, Ac_;
+  std::vector<int> ap_start_, ap_rows_;  // rows of column d of A P: ap_rows_[ap_start_[d]..]
+  std::vector<int> outer_, inner_;       // A's pattern the analysis is for
+};
 
 // Sparse Cholesky with the symbolic analysis done once and reused; a failed factorization
 // (semi-definite A) is retried with a growing diagonal shift.
