@@ -12,6 +12,9 @@
 #   scripts/bench.sh bind       only what a Mesh bind costs, and how long Bind blocks the window
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# As Blender is told to run the solver: libgomp's default spin-wait made 2-thread runs of the
+# solver benchmark 4-12x slower on a loaded machine (issue 28).
+export OMP_WAIT_POLICY="${OMP_WAIT_POLICY:-PASSIVE}"
 bash scripts/setup.sh
 mkdir -p bench/results
 core=build/native/tetdeform_bench_core
@@ -33,7 +36,7 @@ with_addon() {
   scripts="$(mktemp -d)"
   mkdir -p "$scripts/addons"
   ln -s "$PWD/addon/tetdeform" "$scripts/addons/tetdeform"
-  OMP_WAIT_POLICY="${OMP_WAIT_POLICY:-PASSIVE}" BLENDER_USER_SCRIPTS="$scripts" "$@" || status=$?
+  BLENDER_USER_SCRIPTS="$scripts" "$@" || status=$?
   rm -rf "$scripts"
   return "$status"
 }
@@ -113,8 +116,8 @@ for examples in 2 4; do
 done
 
 # Deformation transfer (Eq. 7) onto ~100k-tet targets, against the plain edit of the source.
-PYTHONPATH="$PWD/addon" OMP_WAIT_POLICY="${OMP_WAIT_POLICY:-PASSIVE}" \
-  "${TETDEFORM_PYTHON:-/usr/bin/python3.11}" scripts/bench_transfer.py bench/results/apps.jsonl
+PYTHONPATH="$PWD/addon" "${TETDEFORM_PYTHON:-/usr/bin/python3.11}" scripts/bench_transfer.py \
+  bench/results/apps.jsonl
 
 if [ -x build/native/tetdeform_bench_meshing ]; then
   build/native/tetdeform_bench_meshing bench/results/meshing.jsonl
