@@ -52,8 +52,9 @@ SparseMatrix gridCoarseSpace(const Points& X, const std::vector<char>& fixed);
 // one pattern: the pattern of A P and of the product is worked out once (again only when A's
 // pattern changes), then each compute() is one plain loop per coarse column, in parallel. It
 // makes the same sums in the same order as Eigen's Pt * (A * P), so the values are the same to
-// the last bit. On the 98k-tet bar edit (1 thread) a solve's two rebuilds took 0.14 s (0.09 of
-// it the analysis) against 0.5-0.7 s for Eigen's product, which works its pattern out each time.
+// the last bit. On the 98k-tet bar edit (1 thread) the analysis took 0.035 s and each rebuild
+// (two a solve) 0.023 s, against 0.2-0.4 s for Eigen's product, which works its pattern out
+// each time.
 class GalerkinProduct {
  public:
   GalerkinProduct() = default;
@@ -65,11 +66,14 @@ class GalerkinProduct {
   const SparseMatrix& Pt() const { return Pt_; }
 
  private:
-  // The patterns of A P (rows per coarse column, ascending) and of the product's lower triangle.
+  // The patterns of A P and of the product's lower triangle.
   void analyze(const SparseMatrix& A);
   SparseMatrix P_, Pt_, Ac_;
-  std::vector<int> ap_start_, ap_rows_;  // rows of column d of A P: ap_rows_[ap_start_[d]..]
-  std::vector<int> outer_, inner_;       // A's pattern the analysis is for
+  // Rows of column d of A P: r .. r + step_ - 1 for each r in ap_rows_[ap_start_[d] ..
+  // ap_start_[d + 1]), ascending.
+  std::vector<int> ap_start_, ap_rows_;
+  int step_ = 1;
+  std::vector<int> outer_, inner_;  // A's pattern the analysis is for
 };
 
 // Sparse Cholesky with the symbolic analysis done once and reused; a failed factorization

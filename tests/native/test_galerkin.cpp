@@ -71,6 +71,7 @@ TEST(Galerkin, KernelEqualsEigensProductOnTheBarEdits) {
     const CoarseProblem rest = coarseProblem(obj, c, bar.rest(), HessianKind::Projected);
     GalerkinProduct kernel(rest.P);
     ASSERT_GT(rest.P.cols(), 30);
+    ASSERT_TRUE(hasBlockStructure(rest.A));
     expectSameProduct(kernel.compute(rest.A), eigenGalerkin(rest.A, rest.P));
     for (HessianKind kind : {HessianKind::Projected, HessianKind::Exact}) {
       const SparseMatrix A = coarseProblem(obj, c, r.positions, kind).A;
@@ -82,7 +83,8 @@ TEST(Galerkin, KernelEqualsEigensProductOnTheBarEdits) {
 TEST(Galerkin, KernelEqualsEigensProductInReducedUnknownsAndOnANewPattern) {
   // Points at the centres of top tets leave their vertices partly free: the system is Z^T H Z
   // with the coarse space Z^T P, whose rows mix grid nodes. Then the lower triangle alone (a
-  // new pattern of the same size) makes the kernel work its pattern out again.
+  // new pattern, not of 3x3 blocks: the kernel's scalar path) makes it work its pattern out
+  // again.
   const TetMesh bar = makeBarWithTets(3000);
   const Objective obj(bar, Metric::LSD);
   Constraints c;
@@ -112,6 +114,7 @@ TEST(Galerkin, KernelEqualsEigensProductInReducedUnknownsAndOnANewPattern) {
   GalerkinProduct kernel(p.P);
   expectSameProduct(kernel.compute(p.A), eigenGalerkin(p.A, p.P));
   const SparseMatrix lower = p.A.triangularView<Eigen::Lower>();
+  ASSERT_FALSE(hasBlockStructure(lower));
   expectSameProduct(kernel.compute(lower), eigenGalerkin(lower, p.P));
   expectSameProduct(kernel.compute(p.A), eigenGalerkin(p.A, p.P));
 }
