@@ -205,12 +205,24 @@ class BindInput:
         self.phase = "checking the surface"
         report = api.check_surface(W, self.F)
         if not report.ok:
-            raise UserError(f"'{self.name}' cannot be filled with tets: {report.message}. "
-                            "Bind it with a cage instead: set Bind to Voxel Cage or Cage Object")
+            # Merge by Distance leaves a second face on the same vertices: say what removes it.
+            self._refuse_filling(report.message,
+                                 _DELETE_DUPLICATE_FACES if report.duplicate_faces else "")
         self.phase = "filling it with tets"
-        return self._mesher(lambda: api.tetrahedralize(
-            W, self.F, quality=self.quality, max_relative_volume=self.max_volume,
-            time_limit=self.time_limit, cancel=cancel), f"filling '{self.name}' with tets")
+        try:
+            return self._mesher(lambda: api.tetrahedralize(
+                W, self.F, quality=self.quality, max_relative_volume=self.max_volume,
+                time_limit=self.time_limit, cancel=cancel), f"filling '{self.name}' with tets")
+        except ValueError as error:  # e.g. loose vertices outside the surface
+            loose = len(self.V) > len(np.unique(self.F))
+            self._refuse_filling(error.reason.removeprefix("tetrahedralize: "),
+                                 "Delete them: in Edit Mode, Mesh > Clean Up > Delete Loose"
+                                 if loose else "")
+
+    def _refuse_filling(self, problem, fix=""):
+        cage = "bind it with a cage instead: set Bind to Voxel Cage or Cage Object"
+        advice = f"{fix}; or {cage}" if fix else cage[:1].upper() + cage[1:]
+        raise UserError(f"'{self.name}' cannot be filled with tets: {problem}. {advice}")
 
     def _user_cage(self, cancel):
         name, CV, CF = self.cage
@@ -228,6 +240,11 @@ class BindInput:
             raise UserError(f"The cage leaves {outside} of the {total} vertices of '{self.name}' "
                             "outside: make the cage enclose the whole mesh (scale it up), or use "
                             "Voxel Cage")
+
+
+_DELETE_DUPLICATE_FACES = (
+    "To delete them, in Edit Mode: Select > Select All by Trait > Non Manifold, Delete > Only "
+    "Faces, then Select All by Trait > Non Manifold again and Face > Fill (Alt F)")
 
 
 def _moved_controls(obj):

@@ -58,11 +58,15 @@ def _refusal(label, error):
         return (f"No flip-free tets fill {label}: {error}. Move those faces apart in the shape "
                 "(the vertex numbers are the mesh's). Nothing was changed")
     if len(getattr(error, "held_tets", ())):
-        # A bind made before Bind added interior vertices across thin parts, or one whose
-        # thin parts this shape folds within a tet of surface vertices.
-        return (f"No flip-free tets fill {label}: {error}. Press Bind again (Bind now puts "
-                "interior vertices into tets spanning a thin part; if that is not enough, lower "
-                "Max Volume first). Nothing was changed")
+        # Tets across a part too thin for TetGen's interior vertices (a flat hand), which no
+        # Max Volume or Quality fills (issue 26: a plate 0.04 thick twisted 60 degrees kept 2
+        # such tets from Quality 2 to 1.1 and Max Vol. 0 to 5e-5; a Voxel Cage morphs it), or a
+        # bind made before Bind added interior vertices across thick parts.
+        return (f"No flip-free tets fill {label}: {error}. Those tets have all four corners on "
+                "the surface, across a part too thin for interior vertices (a flat hand, say): "
+                "set Bind to Voxel Cage and press Bind (a lower Max Volume or Quality adds no "
+                "vertex there). Press Bind again instead if the bind was made by a version "
+                "before Bind added interior vertices. Nothing was changed")
     return f"No flip-free tets fill {label}: {error}. Nothing was changed"
 
 

@@ -31,6 +31,7 @@ void bindSurfaceCheck(py::module_& m) {
       .def_readonly("nonmanifold_edges", &SurfaceReport::nonmanifold_edges)
       .def_readonly("nonmanifold_vertices", &SurfaceReport::nonmanifold_vertices)
       .def_readonly("degenerate_faces", &SurfaceReport::degenerate_faces)
+      .def_readonly("duplicate_faces", &SurfaceReport::duplicate_faces)
       .def_readonly("duplicate_vertices", &SurfaceReport::duplicate_vertices)
       .def_readonly("self_intersections", &SurfaceReport::self_intersections)
       .def_readonly("bad_indices", &SurfaceReport::bad_indices)

@@ -177,6 +177,26 @@ TEST(SurfaceCheck, CubesTouchingAtAVertexAreNonManifold) {
   EXPECT_EQ(refusal(s), r.message());
 }
 
+// Issue 26, item 14: a second face on the same three vertices was reported as non-manifold
+// edges and a face intersecting itself ("the triangles through vertices 0 1 3 and 0 1 3").
+TEST(SurfaceCheck, DuplicateFacesAreReportedAsSuch) {
+  Surface s = shapes::cube();
+  s.F.conservativeResize(14, 3);
+  s.F.row(12) = s.F.row(3);
+  s.F.row(13) << s.F(5, 0), s.F(5, 2), s.F(5, 1);  // the other orientation
+  const SurfaceReport r = checkSurface(s.V, s.F);
+  EXPECT_EQ(r.duplicate_faces, 2);
+  EXPECT_EQ(r.nonmanifold_edges, 0);
+  EXPECT_EQ(r.boundary_edges, 0);
+  EXPECT_EQ(r.self_intersections, 0);
+  EXPECT_FALSE(r.ok());
+  const std::string first = std::to_string(s.F(3, 0)) + " " + std::to_string(s.F(3, 1)) + " " +
+                            std::to_string(s.F(3, 2));
+  EXPECT_EQ(r.message(), "2 duplicate faces (on the same vertices as another face, first: "
+                         "vertices " + first + "; delete them)");
+  EXPECT_EQ(refusal(s), r.message());
+}
+
 TEST(SurfaceCheck, DegenerateFacesAreReported) {
   Surface s = shapes::cube();
   s.F.conservativeResize(13, 3);
@@ -273,7 +293,8 @@ TEST(SurfaceCheck, NeighboursAreTestedAwayFromWhatTheyShare) {
   EXPECT_EQ(pairCount({a, b, c, Vec3(0.3, 0.5, 0)}, edge_pair), 1);     // folded onto the first
   EXPECT_EQ(pairCount({a, b, c, Vec3(0.3, -0.5, 0)}, edge_pair), 0);    // flat, other side
   EXPECT_EQ(pairCount({a, b, c, Vec3(0.3, 0.5, 1e-9)}, edge_pair), 0);  // a sliver of an angle
-  EXPECT_EQ(pairCount({a, b, c}, (Triangles(2, 3) << 0, 1, 2, 0, 2, 1).finished()), 1);
+  // The same three vertices: a duplicate face (DuplicateFacesAreReportedAsSuch), no pair.
+  EXPECT_EQ(pairCount({a, b, c}, (Triangles(2, 3) << 0, 1, 2, 0, 2, 1).finished()), 0);
 
   const Triangles vertex_pair = (Triangles(2, 3) << 0, 1, 2, 0, 3, 4).finished();
   // The second triangle's far edge pierces the first at (0.35, 0.35, 0).

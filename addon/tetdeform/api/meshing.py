@@ -25,6 +25,7 @@ def tetrahedralize(V, F, quality=2.0, max_volume=0.0, max_relative_volume=0.0, t
     surface, and such a tet would keep whatever shape a target surface gives its far-apart
     corners (compatible_state could not fill a twisted bar).
 
+    A surface TetGen cannot take raises ValueError, its .reason the problem alone (no advice).
     TetGen runs in a child process (mesher.py): a crash or hang in it raises RuntimeError here.
     time_limit: seconds it may take (None: mesher.DEFAULT_TIME_LIMIT, 120); cancel: a
     CancelToken whose cancel() stops it from another thread."""
@@ -35,8 +36,9 @@ def tetrahedralize(V, F, quality=2.0, max_volume=0.0, max_relative_volume=0.0, t
         built = mesher.run("tetrahedralize", V, F, float(quality), float(max_volume),
                            float(max_relative_volume), time_limit=time_limit, cancel=cancel)
     except ValueError as error:
-        hint = "Open or non-manifold meshes need a cage: use cage(V, F)."
-        raise ValueError(f"{error} {hint}") from None
+        refusal = ValueError(f"{error} Open or non-manifold meshes need a cage: use cage(V, F).")
+        refusal.reason = str(error)  # without that advice, for callers that give their own
+        raise refusal from None
     return TetMesh.from_native_tuple(built)
 
 

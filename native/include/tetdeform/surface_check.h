@@ -17,6 +17,7 @@ struct SurfaceReport {
   int nonmanifold_edges = 0;     // edges with three or more incident faces
   int nonmanifold_vertices = 0;  // vertices whose incident faces form several fans
   int degenerate_faces = 0;      // repeated indices or zero area
+  int duplicate_faces = 0;       // faces on the same three vertices as an earlier face
   int duplicate_vertices = 0;    // vertices within the weld tolerance of an earlier vertex
   int self_intersections = 0;    // pairs of faces that meet off their shared vertices (below)
   int bad_indices = 0;           // face indices out of range
@@ -26,6 +27,8 @@ struct SurfaceReport {
   // first pair's two faces (when there is one).
   std::vector<std::array<int, 2>> intersecting_faces;
   std::array<int, 6> first_intersection{};
+  // The vertices of the first duplicate face (when there is one).
+  std::array<int, 3> first_duplicate{};
 
   // True when every edge has exactly two faces and every vertex a single fan.
   bool closedManifold() const;
@@ -38,7 +41,9 @@ struct SurfaceReport {
 };
 
 // Report on surface V (#V by 3), F (#F by 3). Vertices closer than weld_tolerance count as
-// duplicates (exactly equal ones always do). Self-intersections are tested only when asked,
+// duplicates (exactly equal ones always do). A face on the same three vertices as an earlier
+// one (either orientation) is a duplicate face, counted as that alone: the edge, vertex and
+// intersection counts leave it out. Self-intersections are tested only when asked,
 // exactly (exact orientation signs: the answer does not depend on the surface's scale), after
 // welding: two faces intersect when they meet anywhere while sharing no vertex, off their
 // vertex while sharing one, by folding onto each other (coplanar, on one side) while sharing an

@@ -48,12 +48,35 @@ std::vector<int> firstWithinTolerance(const Points& V, double tolerance) {
   return first;
 }
 
-// Counts edges with one face and edges with three or more.
-void countEdges(const Triangles& F, SurfaceReport& r) {
+// For each face whether it repeats the vertices of an earlier face (in any order); counts them
+// and names the first one's vertices. Faces repeating an index are degenerate, not duplicates.
+std::vector<char> duplicateFaces(const Triangles& F, SurfaceReport& r) {
+  std::vector<std::pair<std::array<int, 3>, int>> sorted;  // (sorted vertices, face)
+  sorted.reserve(F.rows());
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    if (repeatsIndex(F, f)) continue;
+    std::array<int, 3> v{F(f, 0), F(f, 1), F(f, 2)};
+    std::sort(v.begin(), v.end());
+    sorted.emplace_back(v, static_cast<int>(f));
+  }
+  std::sort(sorted.begin(), sorted.end());
+  std::vector<char> duplicate(F.rows());
+  for (size_t i = 1; i < sorted.size(); ++i)
+    duplicate[sorted[i].second] = sorted[i].first == sorted[i - 1].first;
+  int first = -1;
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    if (duplicate[f] && r.duplicate_faces++ == 0) first = static_cast<int>(f);
+  if (first >= 0)
+    for (int k = 0; k < 3; ++k) r.first_duplicate[k] = F(first, k);
+  return duplicate;
+}
+
+// Counts edges with one face and edges with three or more (skipping the faces marked skip).
+void countEdges(const Triangles& F, const std::vector<char>& skip, SurfaceReport& r) {
   std::vector<std::pair<int, int>> edges;
   edges.reserve(3 * F.rows());
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
-    if (repeatsIndex(F, f)) continue;
+    if (skip[f] || repeatsIndex(F, f)) continue;
     for (int k = 0; k < 3; ++k) {
       const int a = F(f, k), b = F(f, (k + 1) % 3);
       edges.emplace_back(std::min(a, b), std::max(a, b));
@@ -71,12 +94,13 @@ void countEdges(const Triangles& F, SurfaceReport& r) {
 
 // Counts vertices whose incident faces fall into several fans (groups of faces connected
 // through edges at that vertex), e.g. two closed pieces sharing a single vertex.
-void countNonmanifoldVertices(const Triangles& F, SurfaceReport& r) {
+void countNonmanifoldVertices(const Triangles& F, const std::vector<char>& skip,
+                              SurfaceReport& r) {
   // A corner is (face, slot); corners of a vertex that share an edge belong to one fan.
   std::vector<std::tuple<int, int, int>> spokes;  // (vertex, other end of an edge, corner)
   spokes.reserve(6 * F.rows());
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
-    if (repeatsIndex(F, f)) continue;
+    if (skip[f] || repeatsIndex(F, f)) continue;
     for (int k = 0; k < 3; ++k) {
       const int corner = static_cast<int>(3 * f + k);
       spokes.emplace_back(F(f, k), F(f, (k + 1) % 3), corner);
@@ -146,9 +170,11 @@ bool facesIntersect(const Points& P, const Triangles& G, int f, int g) {
 
 // Pairs of faces that intersect (facesIntersect), as (lower, higher) face indices in order.
 // Vertices are welded by `first` first, so faces meeting at duplicated vertices share them.
-// Faces that weld to a repeated index are degenerate, reported as such and skipped here.
+// Faces that weld to a repeated index are degenerate, reported as such and skipped here, as
+// are the faces marked duplicate.
 std::vector<std::array<int, 2>> selfIntersections(const Points& V, const Triangles& F,
-                                                  const std::vector<int>& first) {
+                                                  const std::vector<int>& first,
+                                                  const std::vector<char>& duplicate) {
   // A power-of-two scale changes no orientation sign and keeps the exact predicates' products
   // of coordinates away from overflow and underflow, whatever the surface's size.
   int exponent;
@@ -160,7 +186,7 @@ std::vector<std::array<int, 2>> selfIntersections(const Points& V, const Triangl
   std::vector<char> skip(nf);
   for (Eigen::Index f = 0; f < nf; ++f) {
     for (int k = 0; k < 3; ++k) G(f, k) = first[F(f, k)];
-    skip[f] = repeatsIndex(G, f);
+    skip[f] = duplicate[f] || repeatsIndex(G, f);
     const Vec3 a = P.row(G(f, 0)), b = P.row(G(f, 1)), c = P.row(G(f, 2));
     lo.row(f) = a.cwiseMin(b).cwiseMin(c);
     hi.row(f) = a.cwiseMax(b).cwiseMax(c);
@@ -219,7 +245,7 @@ std::string joined(const int* numbers, int n) {
 
 bool SurfaceReport::closedManifold() const {
   return faces > 0 && bad_indices == 0 && boundary_edges == 0 && nonmanifold_edges == 0 &&
-         nonmanifold_vertices == 0;
+         nonmanifold_vertices == 0 && duplicate_faces == 0;
 }
 
 bool SurfaceReport::ok() const {
@@ -252,6 +278,11 @@ std::string SurfaceReport::message() const {
     problems.push_back(
         counted(nonmanifold_vertices, "non-manifold vertex", "non-manifold vertices") +
         " (pieces touching at a single vertex)");
+  if (duplicate_faces > 0)
+    problems.push_back(counted(duplicate_faces, "duplicate face", "duplicate faces") +
+                       " (on the same vertices as another face, first: vertices " +
+                       joined(first_duplicate.data(), 3) + "; delete " +
+                       (duplicate_faces == 1 ? "it)" : "them)"));
   if (degenerate_faces > 0)
     problems.push_back(counted(degenerate_faces, "degenerate face", "degenerate faces") +
                        " (zero area or a repeated vertex)");
@@ -281,13 +312,14 @@ SurfaceReport checkSurface(const Points& V, const Triangles& F, double weld_tole
   // Everything below indexes V through F or measures V.
   if (r.faces == 0 || r.bad_indices > 0 || r.nonfinite_vertices > 0) return r;
 
-  countEdges(F, r);
-  countNonmanifoldVertices(F, r);
+  const std::vector<char> duplicate = duplicateFaces(F, r);
+  countEdges(F, duplicate, r);
+  countNonmanifoldVertices(F, duplicate, r);
   r.degenerate_faces = countDegenerateFaces(V, F);
   const std::vector<int> first = firstWithinTolerance(V, weld_tolerance);
   for (int i = 0; i < r.vertices; ++i) r.duplicate_vertices += first[i] != i;
   if (check_self_intersections) {
-    r.intersecting_faces = selfIntersections(V, F, first);
+    r.intersecting_faces = selfIntersections(V, F, first, duplicate);
     r.self_intersections = static_cast<int>(r.intersecting_faces.size());
     if (r.self_intersections > 0)
       for (int k = 0; k < 6; ++k)

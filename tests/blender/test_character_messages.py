@@ -1,0 +1,189 @@
+"""Issue 26, items 10-14: what a character animator is told. A loose vertex and a duplicate face
+are refused by Bind in the add-on's terms (the object named, Voxel Cage or Cage Object, and how
+to delete them in Blender); a morph of a body with a thin flat hand is refused with advice that
+works (a Voxel Cage, measured: Quality and Max Volume do not help); Add Handle's Empty does not
+stay behind when a bone is chosen; the Overlap transfer warns only of tets reaching well outside
+the source; the Volume Stiffness label fits the sidebar."""
+import math
+import os
+import sys
+
+import bmesh
+import bpy
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import support  # noqa: E402
+from support import addon, check, helpers, positions, scene  # noqa: E402
+
+bind = bpy.ops.object.tetdeform_bind
+
+
+def refusal(operator):
+    """The text of the error report the operator fails with."""
+    try:
+        operator()
+    except RuntimeError as error:
+        text = str(error).strip()
+        return text[len("Error: "):] if text.startswith("Error: ") else text
+    raise AssertionError("the operator succeeded")
+
+
+def box(name, size=(1.0, 1.0, 1.0)):
+    bpy.ops.mesh.primitive_cube_add(size=1.0)
+    obj = bpy.context.active_object
+    obj.name = name
+    obj.scale = size
+    bpy.ops.object.transform_apply(scale=True)
+    return obj
+
+
+def loose_vertex():
+    print("messages 12: a loose vertex outside the surface is refused in the add-on's terms")
+    scene.clear_scene()
+    body = box("Body")
+    bm = bmesh.new()
+    bm.from_mesh(body.data)
+    bm.verts.new((3.0, 0.0, 0.0))
+    bm.to_mesh(body.data)
+    bm.free()
+    scene.activate(body)
+    body.tetdeform.bind_mode = 'TETRAHEDRALIZE'
+    message = refusal(bind)
+    check(message == "'Body' cannot be filled with tets: vertices outside the closed surface: 1 "
+                     "(delete loose vertices first). Delete them: in Edit Mode, Mesh > Clean Up "
+                     "> Delete Loose; or bind it with a cage instead: set Bind to Voxel Cage or "
+                     "Cage Object", f"refused: {message}")
+    check("cage(V, F)" not in message and not helpers.is_bound(body), "no Python API advice, "
+                                                                        "nothing bound")
+    bpy.ops.object.mode_set(mode='EDIT')
+    bpy.ops.mesh.select_all(action='SELECT')
+    bpy.ops.mesh.delete_loose()
+    bpy.ops.object.mode_set(mode='OBJECT')
+    bind()
+    check(helpers.is_bound(body), "after Mesh > Clean Up > Delete Loose, Bind works")
+
+
+def duplicate_face():
+    print("messages 14: a duplicate face is reported as one, with how to delete it")
+    scene.clear_scene()
+    cube = box("Body")
+    verts = [v.co[:] for v in cube.data.vertices]
+    faces = [tuple(p.vertices) for p in cube.data.polygons]
+    mesh = bpy.data.meshes.new("Body")
+    mesh.from_pydata(verts, [], faces + [faces[0]])  # a second face on face 0's vertices
+    cube.data = mesh
+    scene.activate(cube)
+    cube.tetdeform.bind_mode = 'TETRAHEDRALIZE'
+    message = refusal(bind)
+    first = " ".join(str(i) for i in faces[0][:3])
+    check(message == "'Body' cannot be filled with tets: 2 duplicate faces (on the same vertices "
+                     f"as another face, first: vertices {first}; delete them). To delete them, "
+                     "in Edit Mode: Select > Select All by Trait > Non Manifold, Delete > Only "
+                     "Faces, then Select All by Trait > Non Manifold again and Face > Fill (Alt "
+                     "F); or bind it with a cage instead: set Bind to Voxel Cage or Cage Object",
+          f"refused: {message}")
+    check("non-manifold edge" not in message and "self-intersecting" not in message,
+          "not as non-manifold edges or self-intersecting faces")
+    # Merge by Distance (what one would try first) leaves it: the advice is the one that works.
+    bpy.ops.object.mode_set(mode='EDIT')
+    bpy.ops.mesh.select_all(action='SELECT')
+    bpy.ops.mesh.remove_doubles()
+    bpy.ops.mesh.select_mode(type='EDGE')
+    bpy.ops.mesh.select_all(action='DESELECT')
+    bpy.ops.object.mode_set(mode='OBJECT')
+    check(len(cube.data.polygons) == 7, "Merge by Distance leaves the 7th face")
+    bpy.ops.object.mode_set(mode='EDIT')
+    bpy.ops.mesh.select_non_manifold()
+    bpy.ops.mesh.delete(type='ONLY_FACE')
+    bpy.ops.mesh.select_non_manifold()
+    bpy.ops.mesh.fill()
+    bpy.ops.object.mode_set(mode='OBJECT')
+    bind()
+    check(helpers.is_bound(cube), f"the advice followed ({len(cube.data.polygons)} faces, "
+                                  "triangles), Bind works")
+
+
+def hand_body(thickness=0.04, segments=8):
+    """The add-on's 1 x 1 x 3 bar (4 x 4 x 12 cells, triangulated) whose top is extruded into a
+    flat hand: a 0.2 wrist narrowing it to `thickness`, then a 1 x thickness x 1 plate in
+    `segments`."""
+    bpy.ops.mesh.tetdeform_bar_add(cells=(4, 4, 12), size=(1.0, 1.0, 3.0))
+    obj = bpy.context.active_object
+    obj.name = "Body"
+    bm = bmesh.new()
+    bm.from_mesh(obj.data)
+    top = [f for f in bm.faces if all(v.co.z > 3 - 1e-6 for v in f.verts)]
+    for step in range(segments + 1):
+        made = bmesh.ops.extrude_face_region(bm, geom=top)["geom"]
+        for v in (e for e in made if isinstance(e, bmesh.types.BMVert)):
+            if step == 0:
+                v.co.z += 0.2
+                v.co.y *= thickness
+            else:
+                v.co.z += 1.0 / segments
+        bmesh.ops.delete(bm, geom=top, context='FACES')
+        top = [f for f in made if isinstance(f, bmesh.types.BMFace)]
+    bm.to_mesh(obj.data)
+    bm.free()
+    obj.data.update()
+    return obj
+
+
+def twist_key(obj, degrees, start=3.2):
+    """A key turning the hand (above z = start) about the z axis, `degrees` per unit length."""
+    rest = positions(obj)
+    if obj.data.shape_keys is None:
+        obj.shape_key_add(name="Basis", from_mix=False)
+    key = obj.shape_key_add(name=f"Twist {degrees}", from_mix=False)
+    a = math.radians(degrees) * np.clip(rest[:, 2] - start, 0.0, None)
+    shape = rest.copy()
+    shape[:, 0] = rest[:, 0] * np.cos(a) - rest[:, 1] * np.sin(a)
+    shape[:, 1] = rest[:, 0] * np.sin(a) + rest[:, 1] * np.cos(a)
+    key.data.foreach_set("co", shape.astype(np.float32).ravel())
+    return key.name
+
+
+def morph_to(obj, key):
+    """Morph from Basis to the key alone (the targets list replaced)."""
+    scene.activate(obj)
+    obj.tetdeform_morph.targets.clear()
+    obj.tetdeform_morph.targets.add().shape_key = key
+    bpy.ops.object.tetdeform_morph()
+
+
+def thin_hand():
+    print("messages 13: a morph of a thin flat hand: the advice given is one that works")
+    scene.clear_scene()
+    body = hand_body()
+    key = twist_key(body, 60.0)
+    advice = ("Those tets have all four corners on the surface, across a part too thin for "
+              "interior vertices (a flat hand, say): set Bind to Voxel Cage and press Bind (a "
+              "lower Max Volume or Quality adds no vertex there). Press Bind again instead if the "
+              "bind was made by a version before Bind added interior vertices. Nothing was "
+              "changed")
+    for quality, max_volume in ((2.0, 0.0), (1.1, 0.0), (2.0, 0.00005)):
+        scene.bind(body, 'TETRAHEDRALIZE', quality=quality, max_volume=max_volume)
+        message = refusal(lambda: morph_to(body, key))
+        check(message.endswith(advice) and "all four vertices of each are on the surface" in
+              message, f"Quality {quality}, Max Vol. {max_volume:g}: refused, "
+                       f"'...{message[message.index('target: ') + 8:message.index(': all')]}'")
+    check(body.data.shape_keys.key_blocks.keys() == ["Basis", key], "nothing was changed")
+    scene.bind(body, 'VOXEL_CAGE')
+    morph_to(body, key)
+    settings = body.tetdeform_morph
+    names = addon.animation_io.owned_keys(body, settings.name)
+    last = np.abs(positions(body, names[-1]) - positions(body, key)).max()
+    check(settings.stat_inverted == 0 and last < 1e-4,
+          f"with a Voxel Cage the morph works: 0 inverted tets over {settings.stat_samples} "
+          f"samples, the last in-between {last:.1e} from the key")
+
+
+def main():
+    loose_vertex()
+    duplicate_face()
+    thin_hand()
+    print("test_character_messages: all passed")
+
+
+main()
