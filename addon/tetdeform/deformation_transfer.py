@@ -21,6 +21,11 @@ from bpy.types import Operator, Panel, PropertyGroup
 from . import animation_io, api, common, helpers, panels, results, shapes, stored_bind
 from .common import UserError
 
+# Overlap warns of target vertices farther outside the source than this fraction of its size
+# (bounding-box diagonal): a shell just outside (clothing on a body) follows the nearest tets
+# well and is not worth a warning on every transfer.
+FAR_OUTSIDE = 0.02
+
 
 class TetDeformTransferSettings(PropertyGroup):
     source: PointerProperty(
@@ -307,10 +312,14 @@ class TransferRun:
         ratios = [r.stats["volume_ratio"] for r in self.results]
         settings.stat_volume = (", ".join(f"{v:.3f}" for v in ratios) if len(ratios) <= 3
                                 else f"{min(ratios):.3f} to {max(ratios):.3f}")
-        if settings.stat_unmatched:
+        reach = max(r.stats["outside_distance"] for r in self.results)
+        size = np.linalg.norm(np.ptp(self.source.mesh.vertices, axis=0))
+        if reach > FAR_OUTSIDE * size:
             reports.append(('WARNING', f"{settings.stat_unmatched} of {settings.stat_tets} target "
-                                       "tets reach outside the source and follow it by "
-                                       "extrapolation"))
+                                       f"tets reach outside the source, up to {reach:.3g} "
+                                       f"({reach / size:.0%} of its size), and follow it by "
+                                       "extrapolation there: check those parts, or place the "
+                                       "target over the source"))
         return reports
 
 

@@ -179,10 +179,60 @@ def thin_hand():
           f"samples, the last in-between {last:.1e} from the key")
 
 
+def transfer_reports(target):
+    """The reports of Transfer on the target (the operator's finish, recorded)."""
+    run_class = addon.deformation_transfer.TransferRun
+    finish, reports = run_class.finish, []
+    run_class.finish = lambda run: reports.extend(finish(run)) or reports
+    try:
+        scene.activate(target)
+        bpy.ops.object.tetdeform_transfer()
+    finally:
+        run_class.finish = finish
+    return [text for level, text in reports if level == 'WARNING']
+
+
+def shell(source, name, width, height):
+    """A bound bar around the source's lower part (both centred on the z axis)."""
+    bpy.ops.mesh.tetdeform_bar_add(cells=(4, 4, 8), size=(width, width, height))
+    obj = bpy.context.active_object
+    obj.name = name
+    scene.bind(obj, 'TETRAHEDRALIZE', quality=2.0, max_volume=0.002)
+    obj.tetdeform_transfer.source = source
+    obj.tetdeform_transfer.correspondence = 'OVERLAP'
+    return obj
+
+
+def overlap_warning():
+    print("messages 14: Overlap warns only of a target reaching well outside the source")
+    scene.clear_scene()
+    bpy.ops.mesh.tetdeform_bar_add(cells=(4, 4, 16), size=(1.0, 1.0, 4.0))
+    source = bpy.context.active_object
+    source.name = "Body"
+    scene.bind(source, 'TETRAHEDRALIZE', quality=2.0, max_volume=0.0005)
+    scene.simple_deform_key(source, 'BEND', 60, axis='Y')
+    size = np.linalg.norm(np.ptp(positions(source), axis=0))
+    coat = shell(source, "Coat", 1.04, 2.0)  # 0.02 outside the body all round
+    warnings = transfer_reports(coat)
+    stats = coat.tetdeform_transfer
+    check(stats.stat_unmatched > 0 and stats.stat_inverted == 0 and not warnings,
+          f"a coat 0.02 outside ({0.02 / size:.2%} of the body's {size:.2f}): "
+          f"{stats.stat_unmatched} of {stats.stat_tets} tets reach outside (in the panel), no "
+          f"warning ({warnings})")
+    sleeve = shell(source, "Sleeve", 2.0, 2.0)  # 0.5 outside, its corners 0.707
+    warnings = transfer_reports(sleeve)
+    stats = sleeve.tetdeform_transfer
+    expected = (f"{stats.stat_unmatched} of {stats.stat_tets} target tets reach outside the "
+                "source, up to 0.707 (17% of its size), and follow it by extrapolation there: "
+                "check those parts, or place the target over the source")
+    check(warnings == [expected], f"a sleeve 0.5 outside: warned '{warnings}'")
+
+
 def main():
     loose_vertex()
     duplicate_face()
     thin_hand()
+    overlap_warning()
     print("test_character_messages: all passed")
 
 

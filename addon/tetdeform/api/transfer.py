@@ -24,9 +24,39 @@ def _edge_matrices(X, tets):
     return np.stack([X[tets[:, k]] - X[tets[:, 0]] for k in (1, 2, 3)], axis=2)
 
 
+def _triangle_distance(p, a, b, c):
+    """Distances (...) from points p to the triangles (a, b, c), arrays broadcasting to (..., 3):
+    to the foot on the plane when it falls inside, else to the nearest of the three edges."""
+    def dot(u, v):
+        return (u * v).sum(axis=-1)
+
+    n = np.cross(b - a, c - a)
+    foot = p - (dot(p - a, n) / dot(n, n))[..., None] * n
+    inside = ((dot(np.cross(b - a, foot - a), n) >= 0) & (dot(np.cross(c - b, foot - b), n) >= 0)
+              & (dot(np.cross(a - c, foot - c), n) >= 0))
+    edges = []
+    for u, v in ((a, b), (b, c), (c, a)):
+        t = np.clip(dot(p - u, v - u) / dot(v - u, v - u), 0.0, 1.0)[..., None]
+        edges.append(np.linalg.norm(p - u - t * (v - u), axis=-1))
+    return np.where(inside, np.linalg.norm(p - foot, axis=-1), np.minimum.reduce(edges))
+
+
+def _outside_distance(source, placed, points):
+    """How far the farthest of points (#P, 3), embedded in source as placed, lies outside the
+    source: the distance to its nearest tet (the owner of the nearest boundary triangle)."""
+    out = np.flatnonzero((placed.bary < -1e-9).any(axis=1))
+    if len(out) == 0:
+        return 0.0
+    corners = source.vertices[placed.vertices[out]]  # (k, 4, 3)
+    faces = corners[:, [[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]]]  # (k, 4 faces, 3, 3)
+    distance = _triangle_distance(points[out][:, None, :], faces[:, :, 0], faces[:, :, 1],
+                                  faces[:, :, 2])
+    return float(distance.min(axis=1).max())
+
+
 def _overlap_gradients(source, source_deformed, target, G):
     """(per-target-tet gradients, the target's rest vertices moved (#V, 3), how many target tets
-    reach outside the source): the target's rest vertices follow the source's deformation
+    reach outside the source, how far outside they reach): the target's rest vertices follow the source's deformation
     through their embedding in the source's rest tets, and each target tet takes the gradient of
     that map over the whole tet. (Sampling G at target centroids instead lost 16 of 90 degrees
     of a bend on a differently tetrahedralized bar: a point sample misses how the source's strain
@@ -42,7 +72,8 @@ def _overlap_gradients(source, source_deformed, target, G):
     if bad.any():
         centroids = target.vertices[target.tets[bad]].mean(axis=1)
         H[bad] = G[embed(source, centroids).tet]
-    return np.ascontiguousarray(H), moved, int(reaching_out.sum())
+    distance = _outside_distance(source, placed, target.vertices)
+    return np.ascontiguousarray(H), moved, int(reaching_out.sum()), distance
 
 
 def transfer(source, source_deformed, target, anchors=None, correspondence="compatible",
@@ -56,7 +87,7 @@ def transfer(source, source_deformed, target, anchors=None, correspondence="comp
     rest shapes overlap in one space; the target's vertices follow the source's deformation
     through their embedding in the source's tets, and each target tet takes the gradient of that
     map (stats["unmatched"] counts the target tets reaching outside the source, where it is
-    extrapolated). anchors:
+    extrapolated, stats["outside_distance"] how far outside the farthest vertex is). anchors:
     target vertices kept at rest; without them the result is moved rigidly onto where the
     source's deformation carries the target's rest vertices (compatible: each by its source
     vertex's displacement; overlap: through the embedding), each vertex's misfit relative to
@@ -67,7 +98,7 @@ def transfer(source, source_deformed, target, anchors=None, correspondence="comp
         if not isinstance(mesh, TetMesh):
             raise ValueError(f"{name} must be a TetMesh, got {type(mesh).__name__}")
     G = deformation_gradients(source, source_deformed)
-    unmatched = 0
+    unmatched, distance = 0, 0.0
     if correspondence == "compatible":
         if source.num_tets != target.num_tets or source.num_vertices != target.num_vertices \
                 or not np.array_equal(np.sort(source.tets, axis=1), np.sort(target.tets, axis=1)):
@@ -77,7 +108,7 @@ def transfer(source, source_deformed, target, anchors=None, correspondence="comp
         moved = target.vertices + (np.asarray(source_deformed, dtype=np.float64) -
                                    source.vertices)
     elif correspondence == "overlap":
-        G, moved, unmatched = _overlap_gradients(source, source_deformed, target, G)
+        G, moved, unmatched, distance = _overlap_gradients(source, source_deformed, target, G)
     else:
         raise ValueError(f"unknown correspondence {correspondence!r}: choose compatible or "
                          "overlap")
@@ -95,7 +126,8 @@ def transfer(source, source_deformed, target, anchors=None, correspondence="comp
                                      "cg_iterations", "linear_solver")}
     stats.update({key: quality[key] for key in ("volume_ratio", "stretch", "min_det",
                                                 "max_det", "inverted", "max_energy")})
-    stats.update(unmatched=int(unmatched), targets_reached=True, handle_error=0.0)
+    stats.update(unmatched=int(unmatched), outside_distance=distance, targets_reached=True,
+                 handle_error=0.0)
     usable = r["status"] in check.USABLE
     positions = r["positions"] if usable else target.vertices
     return DeformResult(positions, positions, stats, quality["tet_energy"], r["energy_history"])
