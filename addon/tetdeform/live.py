@@ -190,6 +190,11 @@ class OBJECT_OT_tetdeform_live(common.MeshOperator, Operator):
         self._status(context, "starting")
         return {'RUNNING_MODAL'}
 
+    def resync(self):
+        """Writes the settled shape again at the next tick: an undo replaced the key."""
+        self._live.settled = False
+        self._shown = None
+
     def _status(self, context, state):
         live = self._live
         context.workspace.status_text_set(
@@ -250,6 +255,32 @@ def is_running(obj):
     return obj is not None and obj.name in _RUNNING
 
 
+# The states Live stores while the key has not caught up with the controls.
+_UNSETTLED = ("starting", "following", "settling")
+
+
+@bpy.app.handlers.persistent
+def _settle_after_undo(*_args):
+    """Undo and redo land on the steps that G, R, S (or a field) pushed during Live, when the
+    key had not caught up with the controls yet: settle it there, so that every step undone to
+    shows the shape the controls ask for (a running Live writes it at its next tick)."""
+    for obj in bpy.data.objects:
+        if obj.type != 'MESH' or obj.tetdeform_live.stat_state not in _UNSETTLED:
+            continue
+        running = _RUNNING.get(obj.name)
+        if running is not None:
+            running.resync()
+            continue
+        obj.tetdeform_live.stat_state = "left"
+        if not helpers.is_bound(obj):
+            continue
+        try:
+            problem = gathering.gather(obj)
+            results.apply_result(obj, problem, problem.solve())
+        except (UserError, ValueError, RuntimeError):  # as Solve would say: left to it
+            pass
+
+
 class VIEW3D_PT_tetdeform_live(panels.Sidebar, Panel):
     bl_label = "Live"
     bl_parent_id = "VIEW3D_PT_tetdeform_solve"
@@ -281,6 +312,8 @@ _keymaps = []
 
 def register():
     _register()
+    bpy.app.handlers.undo_post.append(_settle_after_undo)
+    bpy.app.handlers.redo_post.append(_settle_after_undo)
     keyconfig = bpy.context.window_manager.keyconfigs.addon
     if keyconfig is not None:  # None in background mode
         keymap = keyconfig.keymaps.new(name="Object Mode", space_type='EMPTY')
@@ -293,4 +326,6 @@ def unregister():
     for keymap, item in _keymaps:
         keymap.keymap_items.remove(item)
     _keymaps.clear()
+    bpy.app.handlers.undo_post.remove(_settle_after_undo)
+    bpy.app.handlers.redo_post.remove(_settle_after_undo)
     _unregister()

@@ -62,6 +62,7 @@ class OBJECT_OT_tetdeform_handle_add(common.MeshOperator, Operator):
         if self.create_empty:
             center = helpers.vertex_positions(obj.data)[members].mean(axis=0)
             handle.control = self._empty_at(context, obj, f"{obj.name} {group.name}", center)
+            handle.made_empty = handle.control
         return {'FINISHED'}
 
     @staticmethod

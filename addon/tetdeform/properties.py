@@ -19,6 +19,19 @@ def _control_changed(self, _context):
             helpers.record_rest(self)
         except KeyError:  # a bone not typed in full yet: Solve names it
             pass
+    made = self.made_empty
+    if made is not None and self.control not in (None, made):  # e.g. a bone chosen instead
+        self.made_empty = None
+        _remove_if_unused(made)
+
+
+def _remove_if_unused(empty):
+    """Removes the Empty Add Handle made when nothing refers to it (no handle, child,
+    constraint or modifier; only the scenes and collections holding it) and it is not keyed."""
+    users = bpy.data.user_map(subset=[empty])[empty]
+    if empty.animation_data is None and all(
+            isinstance(user, (bpy.types.Scene, bpy.types.Collection)) for user in users):
+        bpy.data.objects.remove(empty)
 
 
 class TetDeformHandle(PropertyGroup):
@@ -29,6 +42,10 @@ class TetDeformHandle(PropertyGroup):
     control: PointerProperty(
         name="Control", type=bpy.types.Object, update=_control_changed,
         description="Object (usually an Empty) whose motion since bind moves the handle vertices")
+    made_empty: PointerProperty(
+        type=bpy.types.Object, options={'HIDDEN'},
+        description="The Empty Add Handle made as the control, removed when another control "
+                    "replaces it and nothing else uses it")
     bone: StringProperty(
         name="Bone", update=_control_changed,
         description="With an armature as the control: the bone whose pose moves the handle")

@@ -133,13 +133,15 @@ class VIEW3D_PT_tetdeform_solve(panels.Sidebar, Panel):
         layout = self.layout
         settings = context.active_object.tetdeform
         layout.row().prop(settings, "metric", expand=True)
-        row = layout.row(align=True)
-        row.active = settings.metric in ('LSD', 'IMR')
-        row.prop(settings, "volume_stiffness")
+        # The field has the sidebar's width to itself: beside the button its label was cut to
+        # "Volum" at the default width.
+        column = layout.column(align=True)
+        column.active = settings.metric in ('LSD', 'IMR')
+        column.prop(settings, "volume_stiffness")
         # One click to the paper's metric alone and back to the default (an undoable built-in).
         pure = settings.volume_stiffness == 0.0
-        toggle = row.operator("wm.context_set_float", text=f"Pure {settings.metric}",
-                              depress=pure)
+        toggle = column.operator("wm.context_set_float", text=f"Pure {settings.metric}",
+                                 depress=pure)
         toggle.data_path = "active_object.tetdeform.volume_stiffness"
         toggle.value = api.DEFAULT_VOLUME_STIFFNESS if pure else 0.0
         panels.labelled(layout, "Result", settings, "result_shape_key")

@@ -228,11 +228,103 @@ def overlap_warning():
     check(warnings == [expected], f"a sleeve 0.5 outside: warned '{warnings}'")
 
 
+class LineLayout:
+    """Records, for each property drawn, how many items share its line (a row's items do; a
+    column's or a split's each have a line, or a column, of their own)."""
+
+    def __init__(self, lines, line=None):
+        self.lines, self.line = lines, line
+        self.active = self.alert = True
+
+    def row(self, **_kwargs):
+        line = []
+        self.lines.append(line)
+        return LineLayout(self.lines, line)
+
+    def column(self, **_kwargs):
+        return LineLayout(self.lines)
+
+    split = column
+
+    def _item(self, name):
+        if self.line is None:
+            self.lines.append([name])
+        else:
+            self.line.append(name)
+
+    def prop(self, _data, name, **_kwargs):
+        self._item(name)
+
+    def operator(self, idname, **_kwargs):
+        self._item(idname)
+        return type("OperatorProperties", (), {})()
+
+    def label(self, text="", **_kwargs):
+        self._item(text)
+
+
+def volume_stiffness_label():
+    print("messages 14: Volume Stiffness has the sidebar's width to itself")
+    scene.clear_scene()
+    bar, _empty = scene.bar_scene(degrees=0.0)
+    scene.activate(bar)
+    lines = []
+    panel = type("Drawn", (), {"layout": LineLayout(lines)})()
+    addon.ui.VIEW3D_PT_tetdeform_solve.draw(panel, bpy.context)
+    line = next(line for line in lines if "volume_stiffness" in line)
+    # Beside the Pure LSD button the label showed as "Volum 10" at the default sidebar width
+    # (229 pixels, a screenshot of the real window under Xvfb); alone, "Volume Stiffness 10".
+    check(line == ["volume_stiffness"], f"its line holds {line} (the Pure LSD button below)")
+
+
+def armature_with_bone(name):
+    data = bpy.data.armatures.new(name)
+    rig = bpy.data.objects.new(name, data)
+    bpy.context.collection.objects.link(rig)
+    scene.activate(rig)
+    bpy.ops.object.mode_set(mode='EDIT')
+    bone = data.edit_bones.new("Hand")
+    bone.head, bone.tail = (0.0, 0.0, 6.0), (0.0, 0.0, 7.0)
+    bpy.ops.object.mode_set(mode='OBJECT')
+    return rig
+
+
+def handle_empty():
+    print("messages 14: the Empty Add Handle made does not stay behind when a bone is chosen")
+    scene.clear_scene()
+    bar, empty = scene.bar_scene(degrees=0.0)
+    handle = bar.tetdeform.handles[0]
+    made = empty.name
+    rig = armature_with_bone("Rig")
+    handle.control, handle.bone = rig, "Hand"
+    check(made not in bpy.data.objects, f"'{made}' was removed when the armature was chosen")
+    rig.pose.bones["Hand"].rotation_mode = 'XYZ'
+    rig.pose.bones["Hand"].location = (0.0, 0.3, 0.0)
+    bpy.context.view_layer.update()
+    rest = positions(bar)
+    scene.solve(bar)
+    members, expected = support.expected_handle_positions(bar, 0, rest)
+    error = np.abs(positions(bar, "TetDeform")[members] - expected).max()
+    moved = np.abs(expected - rest[members]).max()
+    check(moved > 0.1 and error < 1e-6 and bar.tetdeform.stat_inverted == 0,
+          f"the bone moves the handle by {moved:.2f} ({error:.1e} off, 0 inverted tets)")
+    print("  an Empty that is keyed (or parents, or is a constraint's target) stays")
+    scene.activate(bar)
+    bar.vertex_groups.active_index = bar.vertex_groups["Top"].index
+    bpy.ops.object.tetdeform_handle_add(create_empty=True)
+    keyed = bar.tetdeform.handles[-1].control
+    keyed.keyframe_insert("location", frame=1)
+    bar.tetdeform.handles[-1].control = rig
+    check(keyed.name in bpy.data.objects, f"the keyed '{keyed.name}' was kept")
+
+
 def main():
     loose_vertex()
     duplicate_face()
     thin_hand()
     overlap_warning()
+    volume_stiffness_label()
+    handle_empty()
     print("test_character_messages: all passed")
 
 

@@ -2,7 +2,8 @@
 would: Ctrl+Alt+L starts Live, G and mouse moves drag the handle Empty (the key must follow
 during the drag), R turns it, Esc leaves Live (one finished operator, the settled shape equal to
 a fresh solve); the Solve operator runs modally and Esc cancels it with the mesh unchanged;
-Bake Morph runs modally, counting the frames in the status bar, and Esc cancels it; Bake Handles
+Bake Morph runs modally, counting the frames in the status bar, and Esc cancels it; Ctrl+Z after
+Live lands on a settled shape (Live on or off); Bake Handles
 on two selected bars says frame N of M and the time left, is one undo step, and bakes what the
 synchronous bake does. Writes the README screenshots into the folder given by --shots.
 
@@ -212,6 +213,10 @@ def steps():
     yield from wait_until(lambda: live_session() is None, "Live to stop on the second press")
     check(bar.tetdeform_live.stat_state == "left", "the second press left Live")
 
+    empty_name = empty.name
+    yield from undo_after_live(empty_name, rest, x, y)
+    bar, empty = bpy.data.objects["Bar"], bpy.data.objects[empty_name]  # undo replaced them
+
     print("gui: the Solve operator runs modally with a progress bar, Esc cancels it")
     scene.bind(bar, 'TETRAHEDRALIZE', quality=2.0, max_volume=0.00002)
     empty.matrix_world = scene.bar_bend_matrix(bar, 150.0)
@@ -231,6 +236,67 @@ def steps():
     yield from bake_morph(bar, x, y)
     yield from bake_handles()
     print("test_live_gui: all passed")
+
+
+def undo_after_live(empty_name, rest, x, y):
+    """Issue 26, item 10: G confirmed during Live pushes an undo step before the key catches up;
+    G cancelled by Esc, Esc leaving Live, then Ctrl+Z landed there: the key 0.096 from the
+    Empty (0.232 on a character). Every step undone to shows the settled shape, Live on or off."""
+    print("gui: G, then G cancelled by Esc, Esc leaving Live, Ctrl+Z: the key meets the Empty")
+
+    def gap():
+        members, expected = support.expected_handle_positions(bpy.data.objects["Bar"], 0, rest)
+        return np.abs(positions(bpy.data.objects["Bar"], "TetDeform")[members] - expected).max()
+
+    scene.activate(bpy.data.objects["Bar"])
+    press('L', x, y, ctrl=True, alt=True)
+    yield from wait_until(lambda: live_session() is not None, "Live to start")
+    scene.activate(bpy.data.objects[empty_name])
+    start = bpy.data.objects[empty_name].matrix_world.translation.copy()
+    yield 0.2
+    move(x, y)
+    yield 0.1
+    press('G', x, y)
+    yield 0.2
+    for i in range(1, 21):
+        move(x + 12 * i, y + 4 * i)
+        yield 0.03
+    press('LEFTMOUSE', x + 240, y + 80)  # pushes its undo step with the key still following
+    yield from wait_until(lambda: live_session().settled, "Live to settle")
+    confirmed = bpy.data.objects[empty_name].matrix_world.translation.copy()
+    press('G', x + 240, y + 80)
+    yield 0.2
+    for i in range(1, 11):
+        move(x + 240 + 10 * i, y + 80)
+        yield 0.03
+    press('ESC', x + 340, y + 80)  # cancels the move, Live goes on
+    yield from wait_until(lambda: live_session().settled, "Live to settle after the Esc")
+    press('ESC', x, y)
+    yield from wait_until(lambda: live_session() is None, "Live to end")
+    with override():
+        bpy.ops.ed.undo()
+    yield 0.5
+    empty = bpy.data.objects[empty_name]
+    check((empty.matrix_world.translation - confirmed).length < 1e-6
+          and (confirmed - start).length > 0.1, "Ctrl+Z went back to the confirmed G's step")
+    check(gap() < 1e-4, f"with Live off the key meets the Empty there ({gap():.1e})")
+    check(bpy.data.objects["Bar"].tetdeform.stat_inverted == 0, "0 inverted tets")
+    print("gui: the same step undone to while Live runs: Live writes the settled key again")
+    with override():
+        bpy.ops.ed.redo()  # Live's own step
+    yield 0.5
+    scene.activate(bpy.data.objects["Bar"])
+    press('L', x, y, ctrl=True, alt=True)
+    yield from wait_until(lambda: live_session() is not None and live_session().settled,
+                          "Live to start")
+    with override():
+        bpy.ops.ed.undo()  # the Empty where Live has it, the key as the G's step holds it
+    yield from wait_until(lambda: gap() < 1e-4 and live_session().settled,
+                          "the key to meet the Empty with Live on")
+    check(True, f"with Live on the key meets the Empty ({gap():.1e})")
+    scene.activate(bpy.data.objects["Bar"])  # the step undone to had the Empty active
+    press('L', x, y, ctrl=True, alt=True)
+    yield from wait_until(lambda: live_session() is None, "Live to stop")
 
 
 def finished_bakes():
