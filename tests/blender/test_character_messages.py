@@ -277,29 +277,17 @@ def volume_stiffness_label():
     check(line == ["volume_stiffness"], f"its line holds {line} (the Pure LSD button below)")
 
 
-def armature_with_bone(name):
-    data = bpy.data.armatures.new(name)
-    rig = bpy.data.objects.new(name, data)
-    bpy.context.collection.objects.link(rig)
-    scene.activate(rig)
-    bpy.ops.object.mode_set(mode='EDIT')
-    bone = data.edit_bones.new("Hand")
-    bone.head, bone.tail = (0.0, 0.0, 6.0), (0.0, 0.0, 7.0)
-    bpy.ops.object.mode_set(mode='OBJECT')
-    return rig
-
-
 def handle_empty():
     print("messages 14: the Empty Add Handle made does not stay behind when a bone is chosen")
     scene.clear_scene()
     bar, empty = scene.bar_scene(degrees=0.0)
     handle = bar.tetdeform.handles[0]
     made = empty.name
-    rig = armature_with_bone("Rig")
-    handle.control, handle.bone = rig, "Hand"
+    bpy.ops.object.armature_add(location=(0.0, 0.0, 6.0))  # its bone "Bone" up to z = 7
+    rig = bpy.context.active_object
+    handle.control, handle.bone = rig, "Bone"
     check(made not in bpy.data.objects, f"'{made}' was removed when the armature was chosen")
-    rig.pose.bones["Hand"].rotation_mode = 'XYZ'
-    rig.pose.bones["Hand"].location = (0.0, 0.3, 0.0)
+    rig.pose.bones["Bone"].location = (0.0, 0.0, 0.3)  # along its local z: world -y
     bpy.context.view_layer.update()
     rest = positions(bar)
     scene.solve(bar)

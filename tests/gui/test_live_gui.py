@@ -92,6 +92,17 @@ def wait_until(condition, what, timeout=60.0):
         yield 0.05
 
 
+def grab(x, y, pause):
+    """G over (x, y), then 20 mouse moves to (x + 240, y + 80), `pause` seconds apart."""
+    move(x, y)
+    yield 0.1
+    press('G', x, y)
+    yield 0.2
+    for i in range(1, 21):
+        move(x + 12 * i, y + 4 * i)
+        yield pause
+
+
 def live_session():
     return live._RUNNING.get("Bar")._live if "Bar" in live._RUNNING else None
 
@@ -127,13 +138,7 @@ def steps():
     scene.activate(empty)
     start_location = empty.matrix_world.translation.copy()
     yield 0.2
-    move(x, y)
-    yield 0.1
-    press('G', x, y)
-    yield 0.2
-    for i in range(1, 21):
-        move(x + 12 * i, y + 4 * i)
-        yield 0.05
+    yield from grab(x, y, 0.05)
     yield 0.5
     moved = (empty.matrix_world.translation - start_location).length
     check(moved > 0.1, f"the Empty moved {moved:.3f} during the drag")
@@ -254,13 +259,7 @@ def undo_after_live(empty_name, rest, x, y):
     scene.activate(bpy.data.objects[empty_name])
     start = bpy.data.objects[empty_name].matrix_world.translation.copy()
     yield 0.2
-    move(x, y)
-    yield 0.1
-    press('G', x, y)
-    yield 0.2
-    for i in range(1, 21):
-        move(x + 12 * i, y + 4 * i)
-        yield 0.03
+    yield from grab(x, y, 0.03)
     press('LEFTMOUSE', x + 240, y + 80)  # pushes its undo step with the key still following
     yield from wait_until(lambda: live_session().settled, "Live to settle")
     confirmed = bpy.data.objects[empty_name].matrix_world.translation.copy()
