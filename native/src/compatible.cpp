@@ -39,7 +39,8 @@ std::string untangleFailure(const TetMesh& mesh, const UntangleResult& u,
            ": all four vertices of each are on the surface, held where the target puts them, "
            "and there the tet is inverted or flat; only interior vertices move, so these tets "
            "have no flip-free fill: the mesh needs interior vertices there (tetrahedralize it "
-           "again, which adds them across thin parts, or with a smaller volume bound)";
+           "again, which adds them across thick parts; a part too thin for them, where no "
+           "volume bound adds any, needs a cage)";
   std::string why;
   if (u.stop == UntangleStop::Stagnated)
     why = "the untangler stagnated (no fewer inverted tets and no larger min det J in " +

@@ -56,12 +56,12 @@ def _outside_distance(source, placed, points):
 
 def _overlap_gradients(source, source_deformed, target, G):
     """(per-target-tet gradients, the target's rest vertices moved (#V, 3), how many target tets
-    reach outside the source, how far outside they reach): the target's rest vertices follow the source's deformation
-    through their embedding in the source's rest tets, and each target tet takes the gradient of
-    that map over the whole tet. (Sampling G at target centroids instead lost 16 of 90 degrees
-    of a bend on a differently tetrahedralized bar: a point sample misses how the source's strain
-    varies across the target tet.) Where the extrapolated map flattens or inverts a tet, the
-    source tet nearest its centroid gives G."""
+    reach outside the source, how far outside they reach): the target's rest vertices follow the
+    source's deformation through their embedding in the source's rest tets, and each target tet
+    takes the gradient of that map over the whole tet. (Sampling G at target centroids instead
+    lost 16 of 90 degrees of a bend on a differently tetrahedralized bar: a point sample misses
+    how the source's strain varies across the target tet.) Where the extrapolated map flattens
+    or inverts a tet, the source tet nearest its centroid gives G."""
     placed = embed(source, target.vertices)
     moved = placed.apply(source_deformed)
     A = _edge_matrices(target.vertices, target.tets)
