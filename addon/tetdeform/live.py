@@ -88,15 +88,8 @@ class LiveSession:
         the current targets), done (settled: nothing left to do)."""
         start = time.perf_counter()
         obj = self.object()
-        targets = self._current_targets(obj)
-        moved = [t is not None and not np.array_equal(t, old)
-                 for t, old in zip(targets, self._targets)]
-        if any(moved):
-            self.session.set_targets([t if m else None for t, m in zip(targets, moved)])
-            self._targets = targets
-            self.settled = False
-            self._since_move = {"iterations": 0, "seconds": 0.0}
-        if self.session.done and not any(moved):
+        moved = self._follow(obj)
+        if self.session.done and not moved:
             if not self.settled:
                 self._write_settled(obj)
             return {"moved": False, "iterations": 0, "seconds": time.perf_counter() - start,
@@ -111,9 +104,22 @@ class LiveSession:
         self.times.append(end - start)
         self._since_move["iterations"] += stats["iterations"]
         self._since_move["seconds"] += end - start
-        return {"moved": any(moved), "iterations": stats["iterations"], "seconds": end - start,
+        return {"moved": moved, "iterations": stats["iterations"], "seconds": end - start,
                 "solve_seconds": written - solving, "write_seconds": end - written,
                 "reached": stats["reached"], "done": stats["done"]}
+
+    def _follow(self, obj):
+        """Gives the solver the controls' transforms that changed since it last saw them;
+        returns whether any did."""
+        targets = self._current_targets(obj)
+        moved = [t is not None and not np.array_equal(t, old)
+                 for t, old in zip(targets, self._targets)]
+        if any(moved):
+            self.session.set_targets([t if m else None for t, m in zip(targets, moved)])
+            self._targets = targets
+            self.settled = False
+            self._since_move = {"iterations": 0, "seconds": 0.0}
+        return any(moved)
 
     def _write(self, obj):
         points = self.session.points(out=self._points)
@@ -133,10 +139,12 @@ class LiveSession:
             self.message = str(error)
 
     def finish(self):
-        """Settles at the current targets (the Time Limit and Max Iterations of Solve apply)
-        and writes the figures; returns the message of a result that is not the deformation
-        asked for ('' when it is)."""
+        """Settles at the controls' current transforms (the Time Limit and Max Iterations of
+        Solve apply) and writes the figures; returns the message of a result that is not the
+        deformation asked for ('' when it is). Esc that cancels a G and Esc that leaves Live may
+        come before a tick has seen the control go back."""
         obj = self.object()
+        self._follow(obj)
         if not self.session.done:
             self.session.step(0.0)
             self._write(obj)

@@ -3,7 +3,8 @@ are refused by Bind in the add-on's terms (the object named, Voxel Cage or Cage 
 to delete them in Blender); a morph of a body with a thin flat hand is refused with advice that
 works (a Voxel Cage, measured: Quality and Max Volume do not help); Add Handle's Empty does not
 stay behind when a bone is chosen; the Overlap transfer warns only of tets reaching well outside
-the source; the Volume Stiffness label fits the sidebar."""
+the source; the Volume Stiffness label fits the sidebar; Live, left by an Esc just after another
+Esc cancelled a G, ends on the controls where they are."""
 import math
 import os
 import sys
@@ -306,7 +307,30 @@ def handle_empty():
     check(keyed.name in bpy.data.objects, f"the keyed '{keyed.name}' was kept")
 
 
+def live_leaves_where_the_controls_are():
+    print("messages 10: Esc cancelling a G, then Esc leaving Live before a tick saw it")
+    scene.clear_scene()
+    bar, empty = scene.bar_scene(degrees=0.0)
+    rest = positions(bar)
+    session = addon.live.LiveSession(bar)
+    start = empty.matrix_world.copy()
+    empty.matrix_world = scene.bar_bend_matrix(bar, 45.0)  # the G drag, seen by the ticks
+    bpy.context.view_layer.update()
+    for _ in range(200):
+        if session.update(0.025)["done"]:
+            break
+    empty.matrix_world = start  # Esc cancels the G: no tick before Live is left
+    bpy.context.view_layer.update()
+    session.finish()
+    members, expected = support.expected_handle_positions(bar, 0, rest)
+    gap = np.abs(positions(bar, "TetDeform")[members] - expected).max()
+    check(gap < 1e-4 and bar.tetdeform.stat_inverted == 0,
+          f"Live ends on the Empty where Esc put it back ({gap:.1e}; it ended on the dragged "
+          "pose, 2.4 away, before), 0 inverted tets")
+
+
 def main():
+    live_leaves_where_the_controls_are()
     loose_vertex()
     duplicate_face()
     thin_hand()
