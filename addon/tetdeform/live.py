@@ -95,15 +95,8 @@ class LiveSession:
         the current targets), done (settled: nothing left to do)."""
         start = time.perf_counter()
         obj = self.object()
-        targets = self._current_targets(obj)
-        moved = [t is not None and not np.array_equal(t, old)
-                 for t, old in zip(targets, self._targets)]
-        if any(moved):
-            self.session.set_targets([t if m else None for t, m in zip(targets, moved)])
-            self._targets = targets
-            self.settled = False
-            self._since_move = {"iterations": 0, "seconds": 0.0}
-        if self.session.done and not any(moved):
+        moved = self._follow(obj)
+        if self.session.done and not moved:
             if not self.settled:
                 self._write_settled(obj)
             return {"moved": False, "iterations": 0, "seconds": time.perf_counter() - start,
@@ -118,9 +111,22 @@ class LiveSession:
         self.times.append(end - start)
         self._since_move["iterations"] += stats["iterations"]
         self._since_move["seconds"] += end - start
-        return {"moved": any(moved), "iterations": stats["iterations"], "seconds": end - start,
+        return {"moved": moved, "iterations": stats["iterations"], "seconds": end - start,
                 "solve_seconds": written - solving, "write_seconds": end - written,
                 "reached": stats["reached"], "done": stats["done"]}
+
+    def _follow(self, obj):
+        """Gives the solver the controls' transforms that changed since it last saw them;
+        returns whether any did."""
+        targets = self._current_targets(obj)
+        moved = [t is not None and not np.array_equal(t, old)
+                 for t, old in zip(targets, self._targets)]
+        if any(moved):
+            self.session.set_targets([t if m else None for t, m in zip(targets, moved)])
+            self._targets = targets
+            self.settled = False
+            self._since_move = {"iterations": 0, "seconds": 0.0}
+        return any(moved)
 
     def _write(self, obj):
         points = self.session.points(out=self._points)
@@ -145,10 +151,12 @@ class LiveSession:
             self.message = str(error)
 
     def finish(self):
-        """Settles at the current targets (the Time Limit and Max Iterations of Solve apply)
-        and writes the figures; returns the message of a result that is not the deformation
-        asked for ('' when it is)."""
+        """Settles at the controls' current transforms (the Time Limit and Max Iterations of
+        Solve apply) and writes the figures; returns the message of a result that is not the
+        deformation asked for ('' when it is). Esc that cancels a G and Esc that leaves Live may
+        come before a tick has seen the control go back."""
         obj = self.object()
+        self._follow(obj)
         if not self.session.done:
             self.session.step(0.0)
             self._write(obj)
@@ -205,6 +213,11 @@ class OBJECT_OT_tetdeform_live(common.MeshOperator, Operator):
         wm.modal_handler_add(self)
         self._status(context, "starting")
         return {'RUNNING_MODAL'}
+
+    def resync(self):
+        """Writes the settled shape again at the next tick: an undo replaced the key."""
+        self._live.settled = False
+        self._shown = None
 
     def _status(self, context, state):
         live = self._live
@@ -266,6 +279,32 @@ def is_running(obj):
     return obj is not None and obj.name in _RUNNING
 
 
+# The states Live stores while the key has not caught up with the controls.
+_UNSETTLED = ("starting", "following", "settling")
+
+
+@bpy.app.handlers.persistent
+def _settle_after_undo(*_args):
+    """Undo and redo land on the steps that G, R, S (or a field) pushed during Live, when the
+    key had not caught up with the controls yet: settle it there, so that every step undone to
+    shows the shape the controls ask for (a running Live writes it at its next tick)."""
+    for obj in bpy.data.objects:
+        if obj.type != 'MESH' or obj.tetdeform_live.stat_state not in _UNSETTLED:
+            continue
+        running = _RUNNING.get(obj.name)
+        if running is not None:
+            running.resync()
+            continue
+        obj.tetdeform_live.stat_state = "left"
+        if not helpers.is_bound(obj):
+            continue
+        try:
+            problem = gathering.gather(obj)
+            results.apply_result(obj, problem, problem.solve())
+        except (UserError, ValueError, RuntimeError):  # as Solve would say: left to it
+            pass
+
+
 class VIEW3D_PT_tetdeform_live(panels.Sidebar, Panel):
     bl_label = "Live"
     bl_parent_id = "VIEW3D_PT_tetdeform_solve"
@@ -297,6 +336,8 @@ _keymaps = []
 
 def register():
     _register()
+    bpy.app.handlers.undo_post.append(_settle_after_undo)
+    bpy.app.handlers.redo_post.append(_settle_after_undo)
     keyconfig = bpy.context.window_manager.keyconfigs.addon
     if keyconfig is not None:  # None in background mode
         keymap = keyconfig.keymaps.new(name="Object Mode", space_type='EMPTY')
@@ -309,4 +350,6 @@ def unregister():
     for keymap, item in _keymaps:
         keymap.keymap_items.remove(item)
     _keymaps.clear()
+    bpy.app.handlers.undo_post.remove(_settle_after_undo)
+    bpy.app.handlers.redo_post.remove(_settle_after_undo)
     _unregister()
