@@ -19,10 +19,6 @@ def _record_rest(handle):
             helpers.record_rest(handle)
         except KeyError:  # a bone not typed in full yet: Solve names it
             pass
-    made = self.made_empty
-    if made is not None and self.control not in (None, made):  # e.g. a bone chosen instead
-        self.made_empty = None
-        _remove_if_unused(made)
 
 
 def _remove_if_unused(empty):
@@ -37,6 +33,10 @@ def _remove_if_unused(empty):
 def _control_changed(self, _context):
     _record_rest(self)
     common.note_bone(self)
+    made = self.made_empty
+    if made is not None and self.control not in (None, made):  # e.g. a bone chosen instead
+        self.made_empty = None
+        _remove_if_unused(made)
 
 
 def _bone_changed(self, _context):
