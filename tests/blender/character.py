@@ -60,13 +60,30 @@ def skin_automatic(body, armature):
     return body.modifiers[-1]
 
 
-def arm_scene(scene, around=16, rings=33):
-    """(body, armature): the tube skinned to the rig, bound as a Mesh, anchored at the shoulder
-    (z < 0.6), its hand (z > 3.4) a handle following the Lower bone."""
+def skin_painted(body, armature, blend=0.8):
+    """An Armature modifier and weights painted by hand, as it were: Upper below the elbow,
+    Lower above it, blended linearly over `blend` around it (z = LENGTH / 2)."""
+    body.parent = armature
+    modifier = body.modifiers.new("Armature", 'ARMATURE')
+    modifier.object = armature
+    upper, lower = body.vertex_groups.new(name="Upper"), body.vertex_groups.new(name="Lower")
+    for v in body.data.vertices:
+        t = min(max((v.co.z - (LENGTH - blend) / 2) / blend, 0.0), 1.0)
+        if t < 1.0:
+            upper.add([v.index], 1.0 - t, 'REPLACE')
+        if t > 0.0:
+            lower.add([v.index], t, 'REPLACE')
+    return modifier
+
+
+def arm_scene(scene, around=16, rings=33, painted=False):
+    """(body, armature): the tube skinned to the rig (automatic weights, or painted), bound as
+    a Mesh, anchored at the shoulder (z < 0.6), its hand (z > 3.4) a handle following the Lower
+    bone."""
     scene.clear_scene()
     body = tube("Arm", around, rings)
     armature = rig()
-    skin_automatic(body, armature)
+    (skin_painted if painted else skin_automatic)(body, armature)
     scene.vertex_group(body, "Shoulder", lambda co: co.z < 0.6)
     scene.vertex_group(body, "Hand", lambda co: co.z > LENGTH - 0.6)
     scene.bind(body, 'TETRAHEDRALIZE')

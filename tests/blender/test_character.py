@@ -170,6 +170,16 @@ def preserve_volume_and_moved_rig():
     check_shows_the_solve(body, "Preserve Volume, moved rig", body.tetdeform.stat_volume_ratio)
 
 
+def painted_elbow():
+    print("characters 1: painted weights, the elbow bent 110 degrees")
+    body, armature = character.arm_scene(scene, painted=True)
+    character.pose(armature, "Lower", 110)
+    scene.solve(body)
+    check(body.tetdeform.stat_inverted == 0, "0 inverted tets")
+    check_shows_the_solve(body, "painted, 110 degrees", body.tetdeform.stat_volume_ratio)
+    check_flip_free_shown(body)
+
+
 def refusals():
     print("characters 1: a modifier the key cannot be inverted through is refused before "
           "solving; one after the Armature modifier is not")
@@ -204,6 +214,7 @@ def main():
     bake_corrective(body, armature)
     live_corrective(body, armature)
     preserve_volume_and_moved_rig()
+    painted_elbow()
     refusals()
     print("test_character: all passed")
 
