@@ -299,6 +299,11 @@ def _settle_after_undo(*_args):
         if not helpers.is_bound(obj):
             continue
         try:
+            # The key of this step is what Live wrote, recorded as the add-on's only when Live
+            # ends (results.record_result_key): it is the add-on's all the same.
+            keys = obj.data.shape_keys
+            if keys is not None and obj.tetdeform.result_shape_key in keys.key_blocks:
+                results.record_result_key(obj)
             problem = gathering.gather(obj)
             results.apply_result(obj, problem, problem.solve())
         except (UserError, ValueError, RuntimeError):  # as Solve would say: left to it
