@@ -176,17 +176,30 @@ const SparseMatrix& GalerkinProduct::compute(const SparseMatrix& A) {
 
 namespace {
 
-// BLAS on one thread while it is in scope. Measured here, OpenBLAS's OpenMP threads on CHOLMOD's
-// many small supernodes made factorizations 1.7x (5k tets) to 3x (100k) slower on a quiet
-// machine, and far worse on a busy one. The OpenMP build of OpenBLAS sizes each call by
-// omp_get_max_threads(), so this leaves the solver's own loops their threads.
-class SerialBlas {
+// CHOLMOD and its BLAS on the calling thread alone while this is in scope; the ICVs changed are
+// the calling thread's own (libgomp keeps both per thread: checked with GCC 12's), restored on
+// exit, so neither Blender's threads nor the solver's own loops are touched.
+// - BLAS: measured here, OpenBLAS's OpenMP threads on CHOLMOD's many small supernodes made
+//   factorizations 1.7x (5k tets) to 3x (100k) slower on a quiet machine, and far worse on a
+//   busy one. The OpenMP build of OpenBLAS sizes each call by omp_get_max_threads().
+// - CHOLMOD 3 (SuiteSparse 5) forks a team of CHOLMOD_OMP_NUM_THREADS = 4 (a num_threads clause,
+//   compiled in, deaf to omp_set_num_threads) in its loops over each large supernode
+//   (cholmod_super_numeric): with no active level allowed, those regions run on this thread.
+//   That team made the 3000-tet morph benchmark twice as slow on 1 and on 2 threads (issue 28),
+//   and a team of 2 beside a 2-thread solver was still 1.2x slower than none.
+class SerialCholmod {
  public:
-  SerialBlas() : threads_(omp_get_max_threads()) { omp_set_num_threads(1); }
-  ~SerialBlas() { omp_set_num_threads(threads_); }
+  SerialCholmod() : threads_(omp_get_max_threads()), levels_(omp_get_max_active_levels()) {
+    omp_set_num_threads(1);
+    omp_set_max_active_levels(0);
+  }
+  ~SerialCholmod() {
+    omp_set_max_active_levels(levels_);
+    omp_set_num_threads(threads_);
+  }
 
  private:
-  int threads_;
+  int threads_, levels_;
 };
 
 class Cholesky : public LinearSolverBase, public Factorization {
@@ -201,17 +214,17 @@ class Cholesky : public LinearSolverBase, public Factorization {
   bool solve(const SparseMatrix& A, const Eigen::MatrixXd& B, Eigen::MatrixXd& X,
              bool definite_only) override {
     if (!factor(A, definite_only)) return false;
-    const SerialBlas serial;
+    const SerialCholmod serial;
     X = llt_.solve(B);
     return X.allFinite();
   }
   bool factor(const SparseMatrix& A, bool definite_only) override {
+    const SerialCholmod serial;
     if (!analyzed_ || A.nonZeros() != nnz_) {
       llt_.analyzePattern(A);
       analyzed_ = true;
       nnz_ = A.nonZeros();
     }
-    const SerialBlas serial;
     double shift = 0.0;
     const double scale = A.diagonal().cwiseAbs().maxCoeff();
     for (int attempt = 0; attempt < (definite_only ? 1 : 12); ++attempt) {
@@ -223,7 +236,7 @@ class Cholesky : public LinearSolverBase, public Factorization {
     return false;
   }
   Eigen::MatrixXd solveFactored(const Eigen::MatrixXd& B) const override {
-    const SerialBlas serial;
+    const SerialCholmod serial;
     return llt_.solve(B);
   }
   bool needsFull() const override { return false; }

@@ -1,8 +1,12 @@
 // The linear solvers' failure paths: an indefinite matrix is refused quietly (issue 11, item 17:
-// CHOLMOD printed "matrix not positive definite" on the console at every exact-Hessian try).
+// CHOLMOD printed "matrix not positive definite" on the console at every exact-Hessian try),
+// and the threads CHOLMOD may start (issue 28).
 #include <gtest/gtest.h>
+#include <omp.h>
 
+#include <filesystem>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "../../native/src/linear_solver.h"
@@ -25,7 +29,42 @@ SparseMatrix blockDiagonal(int n, double d) {
   return A;
 }
 
+// Threads of this process (Linux).
+int threadCount() {
+  const std::filesystem::directory_iterator tasks("/proc/self/task");
+  return static_cast<int>(std::distance(begin(tasks), end(tasks)));
+}
+
 }  // namespace
+
+TEST(LinearSolver, CholeskyRunsOnTheCallingThreadAndKeepsItsOpenMPSettings) {
+  // Issue 28: CHOLMOD 3 forks a team of 4 (CHOLMOD_OMP_NUM_THREADS, whatever omp_set_num_threads
+  // says) for each supernode of more than 1024 entries; a 1-thread morph took twice as long.
+  // libgomp keeps a team's threads for the thread that forked it, so a fresh thread shows any.
+  const int n = 80;  // a dense n x n matrix: one supernode of 6400 entries
+  SparseMatrix A(n, n);
+  std::vector<Eigen::Triplet<double>> t;
+  for (int j = 0; j < n; ++j)
+    for (int i = j; i < n; ++i) t.emplace_back(i, j, i == j ? 2.0 * n : 1.0);
+  A.setFromTriplets(t.begin(), t.end());
+  int before = 0, after = 0, threads = 0, levels = 0;
+  bool solved = false;
+  std::thread caller([&] {
+    omp_set_num_threads(2);
+    omp_set_max_active_levels(3);
+    before = threadCount();
+    Eigen::VectorXd x;
+    solved = makeCholesky()->solve(A, Eigen::VectorXd::Ones(n), x, true);
+    after = threadCount();
+    threads = omp_get_max_threads();
+    levels = omp_get_max_active_levels();
+  });
+  caller.join();
+  EXPECT_TRUE(solved);
+  EXPECT_EQ(after, before);
+  EXPECT_EQ(threads, 2);
+  EXPECT_EQ(levels, 3);
+}
 
 TEST(LinearSolver, IndefiniteCholeskyFailsQuietlyAndTheShiftFallbackStays) {
   auto cholesky = makeCholesky();
