@@ -299,6 +299,9 @@ def _settle_after_undo(*_args):
         if not helpers.is_bound(obj):
             continue
         try:
+            # After an undo Blender 5.2 has not yet evaluated the step's world matrices: the
+            # controls would be read where they were before it (the solve then unreachable).
+            bpy.context.view_layer.update()
             # The key of this step is what Live wrote, recorded as the add-on's only when Live
             # ends (results.record_result_key): it is the add-on's all the same.
             keys = obj.data.shape_keys
