@@ -32,9 +32,7 @@ class Reads:
     def skin(self, obj):
         """obj's skinning.Skin at the current pose, or None without Armature modifiers."""
         try:
-            if not skinning.armature_modifiers(obj):
-                return None
-            return skinning.skin(obj, self.weights(obj))
+            return skinning.skin(obj, lambda: self.weights(obj))
         except ValueError as error:
             message = str(error)
             raise UserError(message[:1].upper() + message[1:]) from None

@@ -109,10 +109,12 @@ def _channel_matrix(channel):
 
 def _blend_linear(count, rows, weights, channels):
     """(#V, 3, 4) weighted means of the bones' maps and (#V,) total weights."""
-    matrices = np.stack([_channel_matrix(channels[g])[:3] for g in weights.group[rows]]) \
-        if len(rows) else np.zeros((0, 3, 4))
+    per_group = np.zeros((len(weights.names), 3, 4))
+    for group, channel in channels.items():  # a matrix a bone, not a row
+        per_group[group] = _channel_matrix(channel)[:3]
     total = np.zeros((count, 3, 4))
-    np.add.at(total, weights.vertex[rows], weights.weight[rows, None, None] * matrices)
+    np.add.at(total, weights.vertex[rows],
+              weights.weight[rows, None, None] * per_group[weights.group[rows]])
     contribution = np.bincount(weights.vertex[rows], weights.weight[rows], minlength=count)
     return total / np.where(contribution > 0, contribution, 1.0)[:, None, None], contribution
 
@@ -147,28 +149,30 @@ def _dual_quaternion(channel):
 
 
 def _blend_dual_quaternion(count, rows, weights, channels):
-    """(#V, 3, 4) dual quaternion blends and (#V,) total weights: bones blended in each vertex's order, each quaternion's sign
-    chosen against the sum so far (add_weighted_dq_dq)."""
+    """(#V, 3, 4) dual quaternion blends and (#V,) total weights: the bones blended in each
+    vertex's order, each quaternion's sign chosen against the sum so far (add_weighted_dq_dq)."""
+    groups = len(weights.names)
+    bone_quaternion, bone_dual = np.zeros((groups, 4)), np.zeros((groups, 4))
+    bone_scale, scaled = np.zeros((groups, 4, 4)), np.zeros(groups, dtype=bool)
+    for group, channel in channels.items():  # one dual quaternion a bone, not a row
+        bone_quaternion[group], bone_dual[group], scale = _dual_quaternion(channel)
+        if scale is not None:
+            bone_scale[group], scaled[group] = scale, True
     quaternions = np.zeros((count, 4))
     duals = np.zeros((count, 4))
-    scales = np.zeros((count, 4, 4))
-    scale_weight = np.zeros(count)
-    contribution = np.zeros(count)
-    bones = {g: _dual_quaternion(channels[g]) for g in np.unique(weights.group[rows])}
-    for place in np.unique(weights.place[rows]):
+    contribution = np.bincount(weights.vertex[rows], weights.weight[rows], minlength=count)
+    for place in np.unique(weights.place[rows]):  # a vertex's k-th bones, all at once
         at = rows[weights.place[rows] == place]
-        v, w = weights.vertex[at], weights.weight[at]
-        q = np.stack([bones[g][0] for g in weights.group[at]])
-        d = np.stack([bones[g][1] for g in weights.group[at]])
-        signed = np.where(np.einsum('ij,ij->i', quaternions[v], q) < 0, -w, w)
-        quaternions[v] += signed[:, None] * q
-        duals[v] += signed[:, None] * d
-        contribution[v] += w
-        for row, (vertex, weight) in enumerate(zip(v, w)):
-            scale = bones[weights.group[at[row]]][2]
-            if scale is not None:
-                scales[vertex] += weight * scale
-                scale_weight[vertex] += weight
+        v, w, g = weights.vertex[at], weights.weight[at], weights.group[at]
+        signed = np.where(np.einsum('ij,ij->i', quaternions[v], bone_quaternion[g]) < 0, -w, w)
+        quaternions[v] += signed[:, None] * bone_quaternion[g]
+        duals[v] += signed[:, None] * bone_dual[g]
+    with_scale = rows[scaled[weights.group[rows]]]
+    scales = np.zeros((count, 4, 4))
+    np.add.at(scales, weights.vertex[with_scale],
+              weights.weight[with_scale, None, None] * bone_scale[weights.group[with_scale]])
+    scale_weight = np.bincount(weights.vertex[with_scale], weights.weight[with_scale],
+                               minlength=count)
     safe = np.where(contribution > 0, contribution, 1.0)
     quaternions /= safe[:, None]
     duals /= safe[:, None]
@@ -229,13 +233,14 @@ class Skin:
                                )[..., 0]
 
 
-def skin(obj, weights=None):
+def skin(obj, read_weights=None):
     """The Skin of obj's Armature modifiers at the current pose, or None without any (refused
-    as armature_modifiers refuses). weights: a Weights of obj read before (read now if None)."""
+    as armature_modifiers refuses). read_weights: returns obj's Weights, called only when there
+    are modifiers (a cache's; default: read them now)."""
     modifiers = armature_modifiers(obj)
     if not modifiers:
         return None
-    weights = weights or Weights(obj)
+    weights = read_weights() if read_weights is not None else Weights(obj)
     maps = np.broadcast_to(np.eye(4), (weights.count, 4, 4)).copy()
     for modifier in modifiers:
         maps = _homogeneous(_modifier_maps(obj, modifier, weights)) @ maps
