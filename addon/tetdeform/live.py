@@ -162,9 +162,7 @@ class LiveSession:
             self._write(obj)
         if not self.settled:
             self._write_settled(obj)
-        keys = obj.data.shape_keys
-        if keys is not None and obj.tetdeform.result_shape_key in keys.key_blocks:
-            results.record_result_key(obj)  # what the updates wrote, also when refused
+        results.record_result_key(obj)  # what the updates wrote, also when refused
         return self.message
 
     def median_ms(self):
@@ -304,9 +302,7 @@ def _settle_after_undo(*_args):
             bpy.context.view_layer.update()
             # The key of this step is what Live wrote, recorded as the add-on's only when Live
             # ends (results.record_result_key): it is the add-on's all the same.
-            keys = obj.data.shape_keys
-            if keys is not None and obj.tetdeform.result_shape_key in keys.key_blocks:
-                results.record_result_key(obj)
+            results.record_result_key(obj)
             problem = gathering.gather(obj)
             results.apply_result(obj, problem, problem.solve())
         except (UserError, ValueError, RuntimeError):  # as Solve would say: left to it

@@ -87,9 +87,12 @@ def result_object_points(obj, result):
 
 
 def record_result_key(obj):
-    """Records obj's result key as it is now as what the add-on wrote there (is_written)."""
+    """Records obj's result key as it is now as what the add-on wrote there (is_written);
+    nothing without one."""
     keys = obj.data.shape_keys
     name = obj.tetdeform.result_shape_key
+    if keys is None or name not in keys.key_blocks:
+        return
     if WRITTEN_KEYS not in keys:
         keys[WRITTEN_KEYS] = {}
     keys[WRITTEN_KEYS][name] = helpers.fingerprint(
