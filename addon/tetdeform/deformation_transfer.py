@@ -216,6 +216,9 @@ class TransferRun:
         if obj.tetdeform.anchor_group:
             anchors = shapes.anchor_vertices(obj, self.target.embedding, obj.tetdeform,
                                              "anchor_group")
+        if self.target.embedding is not None:  # shown smoothly, linear at the anchors
+            self.target.embedding = self.target.embedding.smoothed(
+                self.target.mesh, [] if anchors is None else anchors)
         shapes_to_do = [(f"the key '{name}'", points) for name, points in keys]
         for cache in self.caches:
             shapes_to_do += [(f"frame {cache.start + i * cache.rate:g} of {cache.modifier}", points)

@@ -149,7 +149,8 @@ def load_bind(obj):
     if "embed_tet" in bind:
         embedding = api.Embedding.from_arrays(
             mesh, _array(bind["embed_tet"], np.int32), _array(bind["embed_bary"], np.float64, 4),
-            _array(bind["embed_vertices"], np.int32, 4), bind["embed_outside"])
+            _array(bind["embed_vertices"], np.int32, 4), bind["embed_outside"],
+            smoothness=api.DEFAULT_SMOOTHNESS if obj.tetdeform.smooth_surface else 0.0)
     return bind["kind"], mesh, embedding, bind["vertex_count"]
 
 

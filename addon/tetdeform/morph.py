@@ -146,7 +146,10 @@ class MorphProblem:
     def __init__(self, mesh, embedding, surfaces, anchors, inbetweens, from_basis, metric,
                  labels=None, volume_stiffness=0.0, crossfade_tolerance=0.0,
                  max_inbetweens=None):
-        self.mesh, self.embedding, self.surfaces = mesh, embedding, surfaces
+        self.mesh, self.surfaces = mesh, surfaces
+        # Shown smoothly, linear at the anchors (cage vertices under a cage bind) they hold.
+        self.embedding = (None if embedding is None else
+                          embedding.smoothed(mesh, [] if anchors is None else anchors))
         self.labels = labels or [f"shape {i}" for i in range(len(surfaces))]
         self.anchors, self.from_basis, self.metric = anchors, from_basis, metric
         self.volume_stiffness, self.crossfade_tolerance = volume_stiffness, crossfade_tolerance

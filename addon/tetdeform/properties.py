@@ -99,6 +99,11 @@ class TetDeformSettings(PropertyGroup):
     cage_resolution: IntProperty(
         name="Resolution", default=16, min=2, soft_max=64,
         description="Voxels along the longest side of the object")
+    smooth_surface: BoolProperty(
+        name="Smooth Surface", default=True,
+        description="Carry the object through the cage smoothly (Phong deformation), so that a "
+                    "coarse cage bends it without creases along the cage's tets; off: "
+                    "linearly in each cage tet, as Mesh Deform would (faceted where it bends)")
 
     # --- anchors and handles ---
     anchor_group: StringProperty(

@@ -66,6 +66,8 @@ class VIEW3D_PT_tetdeform_bind(panels.Sidebar, Panel):
             column.prop(settings, "quality")
             column.prop(settings, "max_volume", text="Max Vol.")
             column.prop(settings, "bind_time_limit")
+        if settings.bind_mode != 'TETRAHEDRALIZE':
+            layout.prop(settings, "smooth_surface")
         if settings.bind_mode == 'TETRAHEDRALIZE':
             cost = binding.MeshBindCost(obj)
             if cost.dense:  # before the minutes and gigabytes, the cage that avoids them

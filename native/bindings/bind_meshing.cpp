@@ -143,6 +143,16 @@ void bindEmbedding(py::module_& m) {
       py::arg("embedding"), py::arg("cage_positions"), py::arg("out").noconvert(),
       "The same written into out, a caller's (#P, 3) buffer.");
   m.def(
+      "apply_smooth_embedding_into",
+      [](const Embedding& e, const TetMesh& cage, const Eigen::VectorXd& smoothness,
+         const Points& cageX, Eigen::Ref<Points> out) {
+        py::gil_scoped_release release;
+        applySmoothEmbedding(e, cage, smoothness, cageX, out);
+      },
+      py::arg("embedding"), py::arg("cage"), py::arg("smoothness"), py::arg("cage_positions"),
+      py::arg("out").noconvert(),
+      "The smooth (Phong) embedding's positions in deformed cage positions, written into out.");
+  m.def(
       "embedded_points",
       [](const Embedding& e, const IndexArray& indices) {
         return fromMeshPoints(embeddedPoints(e, toIndices(indices, "indices")));

@@ -239,6 +239,124 @@ TEST(Embedding, ReproducesAffineMaps) {
   EXPECT_LT((applyEmbedding(e, cageX) - expected).cwiseAbs().maxCoeff(), 1e-12);
 }
 
+// The smooth embedding of P in the cage of s at cage positions X, with smoothness s_all.
+Points smoothPoints(const Embedding& e, const TetMesh& cage, const Points& X, double s_all = 1.0) {
+  Points out(e.bary.rows(), 3);
+  applySmoothEmbedding(e, cage, Eigen::VectorXd::Constant(cage.numVertices(), s_all), X, out);
+  return out;
+}
+
+TEST(SmoothEmbedding, ReproducesAffineMapsAndRest) {
+  const Scene s = sphereScene();
+  Points P(s.P.rows() + 1, 3);
+  P << s.P, Eigen::RowVector3d(3, 0.2, 0.1);  // extrapolated outside the cage
+  const Embedding e = embed(s.cage.vertices, s.cage.tets, P);
+  const TetMesh cage(s.cage.vertices, s.cage.tets);
+  EXPECT_LT((smoothPoints(e, cage, s.cage.vertices) - P).cwiseAbs().maxCoeff(), 1e-12);
+  Mat3 A;
+  A << 1.2, 0.3, -0.1, 0.05, 0.8, 0.4, -0.2, 0.1, 1.5;
+  const Eigen::RowVector3d t(0.3, -2, 5);
+  const Points cageX = (s.cage.vertices * A.transpose()).rowwise() + t;
+  const Points expected = (P * A.transpose()).rowwise() + t;
+  EXPECT_LT((smoothPoints(e, cage, cageX) - expected).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+// A smooth bend of the box [-1, 1]^3 about the y axis (x -> angle), the kind a cage is asked
+// to carry a surface through.
+Points bent(const Points& X) {
+  Points Y(X.rows(), 3);
+  for (Eigen::Index i = 0; i < X.rows(); ++i) {
+    const double r = 2.0 + X(i, 2), a = 0.6 * X(i, 0);
+    Y.row(i) << r * std::sin(a), X(i, 1) + 0.1 * X(i, 0) * X(i, 0), r * std::cos(a) - 2.0;
+  }
+  return Y;
+}
+
+TEST(SmoothEmbedding, IsLinearInTheCageAndLinearAtZeroSmoothness) {
+  const TetrahedralizeResult grid = boxCage(shapes::cube(Vec3::Constant(-1), Vec3::Ones()).V, 4, 0);
+  const TetMesh cage(grid.vertices, grid.tets);
+  const Points P = randomPoints(2000, Vec3::Constant(-0.9), Vec3::Constant(0.9), 3);
+  const Embedding e = embed(grid.vertices, grid.tets, P);
+  const Points X1 = bent(grid.vertices), X2 = grid.vertices.array().square().matrix();
+  const Points sum = smoothPoints(e, cage, 0.3 * X1 + 0.7 * X2);
+  EXPECT_LT((sum - 0.3 * smoothPoints(e, cage, X1) - 0.7 * smoothPoints(e, cage, X2))
+                .cwiseAbs()
+                .maxCoeff(),
+            1e-12);
+  EXPECT_TRUE(smoothPoints(e, cage, X1, 0.0) == applyEmbedding(e, X1));
+  Points wrong(P.rows(), 3);
+  EXPECT_THROW(applySmoothEmbedding(e, cage, Eigen::VectorXd::Ones(3), X1, wrong),
+               std::invalid_argument);
+  EXPECT_THROW(vertexGradients(cage, X1.topRows(3)), std::invalid_argument);
+}
+
+TEST(SmoothEmbedding, IsContinuousAcrossCageFaces) {
+  // A point on a face shared by two tets, embedded in each: the same position either way.
+  const TetrahedralizeResult grid = boxCage(shapes::cube(Vec3::Constant(-1), Vec3::Ones()).V, 3, 0);
+  const TetMesh cage(grid.vertices, grid.tets);
+  std::map<std::array<int, 3>, std::vector<int>> faces;
+  for (int t = 0; t < cage.numTets(); ++t)
+    for (int k = 0; k < 4; ++k) {
+      std::array<int, 3> f;
+      for (int j = 0, n = 0; j < 4; ++j)
+        if (j != k) f[n++] = cage.tets()(t, j);
+      std::sort(f.begin(), f.end());
+      faces[f].push_back(t);
+    }
+  Embedding e;
+  int pairs = 0;
+  for (const auto& [f, tets] : faces) {
+    if (tets.size() != 2) continue;
+    for (const int t : tets) {
+      Eigen::RowVector4d b = Eigen::RowVector4d::Zero();
+      for (int k = 0; k < 4; ++k)
+        for (int j = 0; j < 3; ++j)
+          if (cage.tets()(t, k) == f[j]) b[k] = (j + 1) / 6.0;  // 1/6, 2/6, 3/6 on the face
+      e.tet.push_back(t);
+      e.bary.conservativeResize(e.tet.size(), 4);
+      e.vertices.conservativeResize(e.tet.size(), 4);
+      e.bary.bottomRows(1) = b;
+      e.vertices.bottomRows(1) = cage.tets().row(t);
+    }
+    ++pairs;
+  }
+  ASSERT_GT(pairs, 100);
+  const Points Y = smoothPoints(e, cage, bent(grid.vertices));
+  for (int i = 0; i < pairs; ++i)
+    EXPECT_LT((Y.row(2 * i) - Y.row(2 * i + 1)).norm(), 1e-12) << "face " << i;
+}
+
+TEST(SmoothEmbedding, KinksAtCageFacesAreFarSmaller) {
+  // A line through a bent 4^3 grid, sampled finely: the largest turn between consecutive
+  // segments is where the line crosses a cage face. Linear interpolation puts the bend there.
+  // Phong deformation's kink is as large with the opposite sign (to leading order, where the
+  // vertex gradients are exact: the Taylor expansions about the vertices), so the blend of the
+  // two cancels most of it (docs/meshing.md).
+  const TetrahedralizeResult grid = boxCage(shapes::cube(Vec3::Constant(-1), Vec3::Ones()).V, 4, 0);
+  const TetMesh cage(grid.vertices, grid.tets);
+  const int n = 2001;
+  Points P(n, 3);
+  for (int i = 0; i < n; ++i) P.row(i) << -0.95 + 1.9 * i / (n - 1), 0.13, 0.21;
+  const Embedding e = embed(grid.vertices, grid.tets, P);
+  const Points X = bent(grid.vertices);
+  auto largest_turn = [&](const Points& Y) {
+    double worst = 0.0;
+    for (int i = 1; i + 1 < n; ++i) {
+      const Vec3 a = (Y.row(i) - Y.row(i - 1)).transpose(), b = (Y.row(i + 1) - Y.row(i)).transpose();
+      worst = std::max(worst, std::atan2(a.cross(b).norm(), a.dot(b)));
+    }
+    return worst;
+  };
+  const Points linear = applyEmbedding(e, X);
+  const double linear_turn = largest_turn(linear);
+  EXPECT_NEAR(largest_turn(smoothPoints(e, cage, X, 1.0)), linear_turn, 0.1 * linear_turn);
+  EXPECT_LT(largest_turn(smoothPoints(e, cage, X, 0.6)), 0.25 * linear_turn);
+  EXPECT_LT(largest_turn(smoothPoints(e, cage, X, 0.75)), 0.6 * linear_turn);
+  // And nearer the bend itself.
+  const double linear_error = (linear - bent(P)).cwiseAbs().maxCoeff();
+  EXPECT_LT((smoothPoints(e, cage, X, 0.75) - bent(P)).cwiseAbs().maxCoeff(), 0.5 * linear_error);
+}
+
 TEST(Embedding, SparseMatrixMatchesApply) {
   const Scene s = sphereScene();
   const Embedding e = embed(s.cage.vertices, s.cage.tets, s.P);

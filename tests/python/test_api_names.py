@@ -10,7 +10,8 @@ PUBLIC = ["TetMesh", "Embedding", "Deformation", "DeformResult", "CancelToken", 
           "check_surface", "bar", "boundary_faces", "vertex_distortion", "region_scale",
           "CompatibleState", "MorphResult", "compatible_state", "fit_cage", "interpolate",
           "morph_sequence", "deformation_gradients", "transfer", "rigid_fit", "meshik",
-          "Session"]
+          "Session",
+          "DEFAULT_SMOOTHNESS"]  # issue 27: the smooth embedding's default
 
 
 def test_the_public_names_are_those_of_before():

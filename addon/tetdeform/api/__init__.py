@@ -21,7 +21,7 @@ checks they share are in validate, and loader loads the compiled module.
 """
 from .deform import (DEFAULT_VOLUME_STIFFNESS, CancelToken, DeformResult, Deformation, deform,
                      metrics, region_scale, vertex_distortion)
-from .embedding import Embedding, embed
+from .embedding import DEFAULT_SMOOTHNESS, Embedding, embed
 from .mesh import TetMesh, bar, boundary_faces
 from .meshik import meshik
 from .meshing import cage, check_surface, tetrahedralize
@@ -32,7 +32,7 @@ from .transfer import deformation_gradients, rigid_fit, transfer
 from .validate import METRICS
 
 __all__ = ["TetMesh", "Embedding", "Deformation", "DeformResult", "CancelToken", "METRICS",
-           "DEFAULT_VOLUME_STIFFNESS", "tetrahedralize", "cage", "embed", "deform", "metrics",
+           "DEFAULT_VOLUME_STIFFNESS", "DEFAULT_SMOOTHNESS", "tetrahedralize", "cage", "embed", "deform", "metrics",
            "check_surface", "bar", "boundary_faces", "vertex_distortion", "region_scale",
            "CompatibleState", "MorphResult", "compatible_state", "fit_cage", "interpolate",
            "morph_sequence", "deformation_gradients", "transfer", "rigid_fit", "meshik",

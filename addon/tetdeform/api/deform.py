@@ -112,6 +112,10 @@ class Deformation:
             if key not in embedding.held_cache:
                 embedding.held_cache = {key: held_cage_vertices(embedding, rigid)}
             self._held = dict(zip((id(g) for g in rigid), embedding.held_cache[key]))
+        if embedding is not None:
+            # The points the rows hold stay on the linear map their rows meet.
+            held = np.concatenate([anchors] + groups).astype(np.int64)
+            self.embedding = embedding.smoothed(mesh, np.unique(embedding.vertices[held]))
         self._add_anchors(anchors)
         # What each group reaches, so that a later solve warm-started from this one can go on.
         self.transforms = []

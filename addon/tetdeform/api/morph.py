@@ -156,10 +156,13 @@ def fit_cage(cage, embedding, targets, metric="lsd", data_weight=1e4, **options)
     if not r["ok"]:
         raise ValueError(f"fit_cage: {r['message']}")
     q = metrics(cage, r["positions"], metric)
+    # The fit's data term is on the linear rows; a smoothed embedding shows the points
+    # elsewhere, and the residual is what is left against what shows.
+    residual = r["residual"] if embedding.shown is None else Y - embedding.apply(r["positions"])
     stats = {"status": r["status"], "iterations": r["iterations"], "seconds": r["seconds"],
              "inverted": q["inverted"], "min_det": q["min_det"], "message": r["message"],
-             "residual": r["max_residual"]}
-    return CompatibleState(r["positions"], stats, r["residual"])
+             "residual": float(np.linalg.norm(residual, axis=1).max(initial=0.0))}
+    return CompatibleState(r["positions"], stats, residual)
 
 
 def interpolate(mesh, states, weights, start=None, anchors=None, metric="lsd", cancel=None,

@@ -106,6 +106,17 @@ def volume_stiffness(value, metric):
     return kappa
 
 
+def fraction(value, name):
+    """value as a float in [0, 1]."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not 0.0 <= x <= 1.0:
+        raise ValueError(f"{name} must be between 0 and 1, got {value!r}")
+    return x
+
+
 def tet_scale(U, mesh):
     """U as a C-contiguous float64 (#T, 3, 3) array of finite, orientation-preserving maps; None
     stays None (no targets)."""

@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "tetdeform/constraints.h"
+#include "tetdeform/tet_mesh.h"
 #include "tetdeform/types.h"
 
 namespace tetdeform {
@@ -27,6 +28,24 @@ Points applyEmbedding(const Embedding& e, const Points& cageX);
 // The same written into out (#P by 3), e.g. a caller's buffer: no fresh 24 MB per million
 // points to fault in on every call.
 void applyEmbedding(const Embedding& e, const Points& cageX, Eigen::Ref<Points> out);
+
+// Per cage vertex (#C), the rest-volume-weighted mean of its tets' deformation gradients at
+// deformed positions cageX (#C by 3) of cage: the linear part of the vertex's affine map in
+// the smooth embedding.
+std::vector<Mat3> vertexGradients(const TetMesh& cage, const Points& cageX);
+
+// The smooth embedding: Phong deformation (James 2020, "Phong Deformation: A Better C0
+// Interpolant for Embedded Deformation"). Each cage vertex k carries the affine map
+// x_k + F_k (p - X_k) (F_k from vertexGradients) and a point p of a tet blends its four
+// vertices' maps by its barycentric coordinates b, faded by smoothness s (#C, in [0, 1]):
+//   p' = sum_k b_k x_k + (sum_k b_k s_k) sum_k b_k F_k (p - X_k),
+// with X the rest of cage (the positions e was embedded in) and p = sum_k b_k X_k. s = 1 is
+// Phong deformation, s = 0 the linear embedding. Either way p' is linear in cageX, continuous
+// across cage faces and exact for affine motions of the cage (then every F_k is the same and
+// the second sum vanishes); with s = 1 the bending no longer sits on the cage's faces. Written
+// into out (#P by 3).
+void applySmoothEmbedding(const Embedding& e, const TetMesh& cage, const Eigen::VectorXd& smoothness,
+                          const Points& cageX, Eigen::Ref<Points> out);
 
 // The embedded points with the given indices as weighted sums of cage vertices.
 std::vector<MeshPoint> embeddedPoints(const Embedding& e, const std::vector<int>& indices);

@@ -106,6 +106,61 @@ Points applyEmbedding(const Embedding& e, const Points& cageX) {
   return X;
 }
 
+std::vector<Mat3> vertexGradients(const TetMesh& cage, const Points& cageX) {
+  if (cageX.rows() != cage.numVertices())
+    throw std::invalid_argument("vertexGradients: " + std::to_string(cageX.rows()) +
+                                " positions for " + std::to_string(cage.numVertices()) +
+                                " cage vertices");
+  const int nt = cage.numTets(), nc = cage.numVertices();
+  std::vector<Mat3> weighted(nt);
+#pragma omp parallel for schedule(static)
+  for (int t = 0; t < nt; ++t)
+    weighted[t] = cage.restVolume(t) * (edgeMatrix(cageX, cage.tets(), t) * cage.restInverse(t));
+  // Summed in tet order whatever the threads: the same positions give the same surface.
+  std::vector<Mat3> F(nc, Mat3::Zero());
+  std::vector<double> volume(nc, 0.0);
+  for (int t = 0; t < nt; ++t)
+    for (int k = 0; k < 4; ++k) {
+      F[cage.tets()(t, k)] += weighted[t];
+      volume[cage.tets()(t, k)] += cage.restVolume(t);
+    }
+  for (int v = 0; v < nc; ++v)
+    if (volume[v] > 0.0) F[v] /= volume[v];
+  return F;
+}
+
+void applySmoothEmbedding(const Embedding& e, const TetMesh& cage, const Eigen::VectorXd& smoothness,
+                          const Points& cageX, Eigen::Ref<Points> out) {
+  const Eigen::Index n = e.bary.rows();
+  if (smoothness.size() != cage.numVertices())
+    throw std::invalid_argument("applySmoothEmbedding: " + std::to_string(smoothness.size()) +
+                                " smoothness values for " + std::to_string(cage.numVertices()) +
+                                " cage vertices");
+  if (e.vertices.size() > 0 && (e.vertices.minCoeff() < 0 || e.vertices.maxCoeff() >= cage.numVertices()))
+    throw std::out_of_range("applySmoothEmbedding: the embedding refers to cage vertices beyond the " +
+                            std::to_string(cage.numVertices()) + " of the cage");
+  applyEmbedding(e, cageX, out);  // checks out's rows and cageX's
+  const std::vector<Mat3> F = vertexGradients(cage, cageX);
+  const Points& rest = cage.rest();
+#pragma omp parallel for schedule(static)
+  for (Eigen::Index p = 0; p < n; ++p) {
+    Vec3 at = Vec3::Zero();
+    double s = 0.0;
+    for (int k = 0; k < 4; ++k) {
+      at += e.bary(p, k) * rest.row(e.vertices(p, k)).transpose();
+      s += e.bary(p, k) * smoothness[e.vertices(p, k)];
+    }
+    s = std::clamp(s, 0.0, 1.0);  // extrapolated points (outside the cage) too
+    if (s == 0.0) continue;
+    Vec3 bend = Vec3::Zero();
+    for (int k = 0; k < 4; ++k) {
+      const int v = e.vertices(p, k);
+      bend += e.bary(p, k) * (F[v] * (at - rest.row(v).transpose()));
+    }
+    out.row(p) += s * bend.transpose();
+  }
+}
+
 std::vector<MeshPoint> embeddedPoints(const Embedding& e, const std::vector<int>& indices) {
   std::vector<MeshPoint> points;
   points.reserve(indices.size());
