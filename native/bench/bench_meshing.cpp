@@ -136,6 +136,20 @@ void benchEmbedding(const std::string& path, const std::string& name,
     r.set("output", "caller's buffer");
     return s;
   });
+  // The smooth embedding (issue 27): the vertex gradients (a pass over the cage's tets), then
+  // four 3x3 products a point on top of the linear sum.
+  const TetMesh mesh(cage.vertices, cage.tets);
+  const Eigen::VectorXd smoothness = Eigen::VectorXd::Constant(mesh.numVertices(), 0.75);
+  const Points bent = cage.vertices + 0.1 * cage.vertices.array().square().matrix();
+  runCase(path, "apply_smooth_embedding_1M_points_" + name + "_cage_into_buffer", 0.080,
+          [&](Record& r) {
+            Points out(P.rows(), 3);
+            const double s =
+                medianSeconds([&] { applySmoothEmbedding(e, mesh, smoothness, bent, out); });
+            setSizes(r, cage, static_cast<int>(P.rows()));
+            r.set("output", "caller's buffer");
+            return s;
+          });
 }
 
 }  // namespace
