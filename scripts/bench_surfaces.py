@@ -1,9 +1,10 @@
 """Issue 27's surface figures in Blender, at the add-on's defaults: the arm, the 50.9k-vertex UV
-sphere and the subdivided Suzanne in the default Voxel Cage with Smooth Surface off and on (the
-crease figure on the evaluated mesh, the handle error there, the solve's seconds), and the arm
-bound as a Mesh (the dent figure). One JSON line a case appended to --out.
+sphere and the subdivided Suzanne in the default Voxel Cage, and the arm in a Cage Object (an
+8-sided prism), with Smooth Surface off and on (the crease figure on the evaluated mesh, the
+handle error there, the solve's seconds), and the arm bound as a Mesh (the dent figure). One
+JSON line a case appended to --out.
     blender -b --factory-startup --python-exit-code 1 --python scripts/bench_surfaces.py --
-        --repo . --out bench/results/surfaces.jsonl [--scenes arm sphere suzanne mesh]"""
+        --repo . --out bench/results/surfaces.jsonl [--scenes arm sphere ... mesh]"""
 import argparse
 import json
 import os
@@ -16,14 +17,23 @@ import numpy as np
 args = argparse.ArgumentParser()
 args.add_argument("--repo", default=".")
 args.add_argument("--out", default="bench/results/surfaces.jsonl")
-args.add_argument("--scenes", nargs="*", default=["arm", "sphere", "suzanne", "mesh"])
+args.add_argument("--scenes", nargs="*",
+                  default=["arm", "sphere", "suzanne", "arm_cage_object", "mesh"])
 options = args.parse_args(sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else [])
 sys.path.insert(0, os.path.join(os.path.abspath(options.repo), "tests", "blender"))
 import support  # noqa: E402
 import surfaces  # noqa: E402
 
+def arm_in_cage_object(scene):
+    """The arm bound in a Cage Object: a low-poly tube around it (8 around, 12 rings, radius
+    0.4, 4.4 long), as an animator would draw one."""
+    V, F = surfaces.surface_figures.arm(around=8, rings=12, radius=0.4, length=4.4)
+    cage = surfaces.mesh_object("Arm Cage", V, F)
+    return surfaces.arm_scene(scene, mode='CAGE_OBJECT', cage_object=cage)
+
+
 BUILDERS = {"arm": surfaces.arm_scene, "sphere": surfaces.sphere_scene,
-            "suzanne": surfaces.suzanne_scene}
+            "suzanne": surfaces.suzanne_scene, "arm_cage_object": arm_in_cage_object}
 
 
 def fresh():

@@ -100,11 +100,17 @@ def shown(obj):
     return co.reshape(-1, 3)
 
 
+def triangles(obj):
+    """(#T, 3) the mesh's faces as Blender triangulates them for display."""
+    obj.data.calc_loop_triangles()
+    return np.array([t.vertices[:] for t in obj.data.loop_triangles])
+
+
 def figures(obj, rest, anchors, handle):
     """{'crease', 'across', 'inside', 'dent'} of what obj shows now (crease figures only for a
     cage bind: the cage tets come from its stored embedding)."""
     import tetdeform
-    F = np.array([p.vertices[:] for p in obj.data.polygons])
+    F = triangles(obj)
     constrained = np.concatenate([anchors, handle])
     now = shown(obj)
     out = {"dent": surface_figures.dent_figure(rest, now, F, constrained)}

@@ -33,7 +33,7 @@ def smooth_and_linear():
     check(arm.tetdeform.smooth_surface and arm.tetdeform.cage_resolution == 16,
           "the defaults: Smooth Surface on, Resolution 16")
     rest = positions(arm)
-    F = np.array([p.vertices[:] for p in arm.data.polygons])
+    F = surfaces.triangles(arm)
     results = {}
     for smooth in (False, True):
         arm.tetdeform.smooth_surface = smooth

@@ -61,10 +61,10 @@ def test_a_session_shows_what_deform_shows(arm_in_cage):
     fresh = td.deform(cage, anchors, [handle], [arm_bend(45.0, 30.0)], embedding=embedding,
                       volume_stiffness=td.DEFAULT_VOLUME_STIFFNESS)
     shown = session.points()
-    assert np.abs(shown - embedding.smoothed(cage, np.unique(
-        embedding.vertices[np.concatenate([anchors, handle])])).apply(session.positions)).max() \
-        <= 1e-12
     assert np.abs(shown - fresh.points).max() <= 1e-5
+    assert np.abs(shown - embedding.apply(session.positions)).max() > 1e-3  # not linear
+    moved = np.c_[V[handle], np.ones(len(handle))] @ arm_bend(45.0, 30.0).T
+    assert np.abs(shown[handle] - moved[:, :3]).max() <= 1e-6
 
 
 def test_a_fitted_cage_meets_its_shape_where_it_is_shown(arm_in_cage):

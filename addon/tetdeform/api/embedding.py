@@ -10,9 +10,9 @@ from .mesh import TetMesh
 
 # The blend of Phong deformation into the linear embedding that smoothed() shows: 1 is Phong
 # deformation, whose kinks at cage faces are as large as the linear embedding's with the
-# opposite sign, and their blend cancels most of both. 0.75 gave the issue 27 arm the smallest
-# p99 dihedral change across cage faces at Resolution 16 and 24 (docs/meshing.md).
-DEFAULT_SMOOTHNESS = 0.75
+# opposite sign, and their blend cancels most of both. 0.8 gave issue 27's three scenes in the
+# default Voxel Cage the smallest p99 dihedral change across cage faces (docs/meshing.md).
+DEFAULT_SMOOTHNESS = 0.8
 
 
 class Embedding:
