@@ -2,7 +2,7 @@
 (Smooth Surface on), measured on the evaluated mesh: no creases along the cage's tets (the
 crease figure), the handle and the anchors met where they show, flip-free, the volume kept;
 Smooth Surface off is the linear (faceted) embedding; Bake to keys plays the same smooth surface
-on every frame."""
+on every frame; a Morph of the cage bind shows it at every slider value and meets its shape."""
 import os
 import sys
 
@@ -83,8 +83,35 @@ def bake_plays_the_smooth_surface(arm, empty, anchors, handle, bend, rest):
     check(figures["crease"] <= 2.0, f"the last frame's crease figure {figures['crease']:.2f} <= 2")
 
 
+def morph_shows_the_smooth_surface(arm, rest):
+    print("smooth surface: a Morph of the cage bind to a twist, the slider scrubbed")
+    for block in arm.data.shape_keys.key_blocks[1:]:
+        block.value = 0.0
+    twist = scene.simple_deform_key(arm, 'TWIST', 120.0)
+    shape = positions(arm, twist)
+    settings = arm.tetdeform_morph
+    settings.targets.add().shape_key = twist
+    settings.inbetweens = 3
+    scene.activate(arm)
+    bpy.ops.object.tetdeform_morph()
+    F = surfaces.triangles(arm)
+    _kind, _mesh, embedding, _count = support.helpers.load_bind(arm)
+    nothing = np.zeros(0, dtype=np.int64)
+    for value in (0.25, 0.5, 0.75, 1.0):
+        arm[settings.name] = value
+        arm.update_tag()
+        now = surfaces.shown(arm)
+        ratio, across, _inside = surfaces.surface_figures.crease_figure(
+            rest, now, F, nothing, embedding.tet, nothing)
+        check(ratio <= 2.0, f"slider {value}: crease figure {ratio:.2f} <= 2 (p99 {across:.1f} "
+                            "across cage faces)")
+    check(np.abs(now - shape).max() < 1e-5, "at 1 the slider shows the twist itself")
+
+
 def main():
-    bake_plays_the_smooth_surface(*smooth_and_linear())
+    arm, empty, anchors, handle, bend, rest = smooth_and_linear()
+    bake_plays_the_smooth_surface(arm, empty, anchors, handle, bend, rest)
+    morph_shows_the_smooth_surface(arm, rest)
     print("test_smooth_surface: all passed")
 
 

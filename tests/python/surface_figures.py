@@ -98,8 +98,11 @@ def judged_edges(V, F, constrained, clearance=0.1):
 
 
 def _distance_to(P, Q, chunk=4096):
-    """Each point of P's distance to the nearest point of Q (brute force in chunks)."""
-    out = np.empty(len(P))
+    """Each point of P's distance to the nearest point of Q (brute force in chunks; inf for
+    no Q)."""
+    out = np.full(len(P), np.inf)
+    if len(Q) == 0:
+        return out
     for s in range(0, len(P), chunk):
         d = ((P[s:s + chunk, None, :] - Q[None, ::max(1, len(Q) // 4000), :]) ** 2).sum(axis=2)
         out[s:s + chunk] = np.sqrt(d.min(axis=1))
