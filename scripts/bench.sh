@@ -8,6 +8,7 @@
 #   scripts/bench.sh cage       only the voxel-cage edits with many handle points (item 16)
 #   scripts/bench.sh live       only the live-editing sweeps in Blender (issue 10)
 #   scripts/bench.sh volume     only the volume-stiffness pulls and bends in Blender (issue 19)
+#   scripts/bench.sh surfaces   only the smooth-surface and dent figures in Blender (issue 27)
 #   scripts/bench.sh bake       only the bakes pressed in the window against headless (issue 19)
 #   scripts/bench.sh bind       only what a Mesh bind costs, and how long Bind blocks the window
 set -euo pipefail
@@ -69,6 +70,12 @@ live_cases() {
 volume_cases() {
   blender_bench scripts/bench_volume.py --out bench/results/volume.jsonl --repeats 5
 }
+# Issue 27's surfaces: the arm, a UV sphere and Suzanne in the default Voxel Cage and the arm in
+# a Cage Object, Smooth Surface off and on, and the arm bound as a Mesh (the crease and dent
+# figures on the evaluated mesh).
+surface_cases() {
+  blender_bench scripts/bench_surfaces.py --repo "$PWD" --out bench/results/surfaces.jsonl
+}
 # Mesh binds of UV spheres of 2k to 200k vertices (tets, seconds, memory: the panel's estimate
 # is fitted to them), and the Bind button on the 80k-vertex one in the window under Xvfb.
 bind_cases() {
@@ -81,6 +88,7 @@ case "${1:-}" in
   bind) bind_cases; exit 0 ;;
   live) live_cases; exit 0 ;;
   volume) volume_cases; exit 0 ;;
+  surfaces) surface_cases; exit 0 ;;
   bake) bake_cases; exit 0 ;;
   cage) cage_cases; exit 0 ;;
 esac
@@ -128,5 +136,6 @@ if command -v blender >/dev/null; then
   blender_bench scripts/bench_blender.py --out bench/results/apps.jsonl --repeats 3
   live_cases
   volume_cases
+  surface_cases
   if command -v xvfb-run >/dev/null; then bake_cases; fi
 fi
