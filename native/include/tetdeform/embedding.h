@@ -1,4 +1,5 @@
-// Embeds points in a tet cage by barycentric coordinates, so deforming the cage moves them.
+// Embeds points in a tet cage by barycentric coordinates, so deforming the cage moves them:
+// linearly in each cage tet, or smoothly (applySmoothEmbedding).
 #pragma once
 #include <Eigen/Sparse>
 #include <vector>
