@@ -7,7 +7,8 @@ The Empty of the demo bar (1 x 1 x 6, bottom anchored) sweeps a 90 degree bend i
 each step is one live.LiveSession.update (what the modal operator runs per tick: reading the
 controls, the solve within the budget, the embedding apply and the key write). Cases:
   cage: the bar subdivided to ~106k vertices in a voxel cage of ~5k tets, with CG and with
-        Cholesky (the linear-solver choice for small cages);
+        Cholesky (the linear-solver choice for small cages), shown through the smooth
+        embedding, and once through the linear one (Smooth Surface off);
   mesh: the bar bound as a mesh of ~20k tets.
 Per case (median over the repeats of each figure): update median, p95 and max in ms, solver
 iterations, the updates that reached their targets within the budget, the updates and seconds
@@ -171,6 +172,11 @@ def main():
         bar, empty = dense_bar_scene(options.subdivisions, options.resolution)
         for linear in ("auto", "cholesky", "cg"):
             rows.append(run_case(f"cage_{linear}", bar, empty, linear, options.repeats, addon))
+        # What the smooth embedding (issue 27, on above) costs an update: the same without it.
+        bar.tetdeform.smooth_surface = False
+        rows.append(run_case("cage_auto_linear_embedding", bar, empty, "auto", options.repeats,
+                             addon))
+        bar.tetdeform.smooth_surface = True
     if "mesh" in cases:
         bar, empty = mesh_bar_scene(options.max_volume)
         rows.append(run_case("mesh_auto", bar, empty, "auto", options.repeats, addon))
