@@ -85,8 +85,10 @@ def bake_plays_the_smooth_surface(arm, empty, anchors, handle, bend, rest):
 
 def morph_shows_the_smooth_surface(arm, rest):
     print("smooth surface: a Morph of the cage bind to a twist, the slider scrubbed")
-    for block in arm.data.shape_keys.key_blocks[1:]:
-        block.value = 0.0
+    scene.activate(arm)
+    bpy.ops.object.tetdeform_bake_clear()  # its keys play on every frame: the morph alone
+    arm.data.shape_keys.key_blocks[arm.tetdeform.result_shape_key].value = 0.0
+    check(np.abs(surfaces.shown(arm) - rest).max() < 1e-6, "the arm shows its rest")
     twist = scene.simple_deform_key(arm, 'TWIST', 120.0)
     shape = positions(arm, twist)
     settings = arm.tetdeform_morph
