@@ -3,6 +3,8 @@
 #include "meshing/union_find.h"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <Eigen/QR>
 #include <Eigen/SVD>
 #include <cmath>
 #include <stdexcept>
@@ -29,6 +31,22 @@ double rotationAngle(const Mat4& from, const Mat4& to) {
   const Mat3 R =
       (b.matrixU() * b.matrixV().transpose()) * (a.matrixU() * a.matrixV().transpose()).transpose();
   return std::acos(std::clamp((R.trace() - 1.0) / 2.0, -1.0, 1.0));
+}
+
+// A basis of the span of N's columns that is as sparse as the span allows: each column is 1 at
+// one of a set of pivot rows (found by a column-pivoted QR of N^T) and 0 at the others, and its
+// entries below 1e-8 are rounding. The eigenvectors themselves mix a group's null motions into
+// columns dense over the group, and a dense column of Z makes the reduced Hessian Z^T H Z
+// dense over it: a Resolution 128 Voxel Cage's arm (groups of 1950 vertices, 400 null motions
+// each) passed 9 GB building it, where these columns keep 300 entries each at Resolution 96.
+Eigen::MatrixXd sparseBasis(const Eigen::MatrixXd& N) {
+  if (N.cols() == 0) return N;
+  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(N.transpose());
+  Eigen::MatrixXd pivots(N.cols(), N.cols());
+  for (Eigen::Index j = 0; j < N.cols(); ++j)
+    pivots.row(j) = N.row(qr.colsPermutation().indices()(j));
+  const Eigen::MatrixXd basis = N * pivots.partialPivLu().inverse();
+  return (basis.array().abs() > 1e-8).select(basis, 0.0);
 }
 
 }  // namespace
@@ -136,7 +154,7 @@ ConstraintSystem::ConstraintSystem(const Constraints& c, const Points& rest, con
     const auto range = eig.eigenvectors().rightCols(lambda.size() - nulls);
     groups_k_[g].pinv = range * lambda.tail(lambda.size() - nulls).cwiseInverse().asDiagonal() *
                         range.transpose();
-    null_space[g] = eig.eigenvectors().leftCols(nulls);
+    null_space[g] = sparseBasis(eig.eigenvectors().leftCols(nulls));
     // Rows that fix every motion of their vertices fix the vertices: no reduced unknowns.
     if (nulls == 0)
       for (int kk : groups_k_[g].vertices) fixed_[k_vertices_[kk]] = 1;

@@ -387,9 +387,10 @@ Session::State::State(const Objective& objective, const Constraints& c, const Po
   // alone; the paper's mode keeps the paper's block-Jacobi preconditioner.
   if (use_cg && !paper && opt.coarse_grid) {
     SparseMatrix P = gridCoarseSpace(start, cs->fixed());
-    // In reduced unknowns the coarse space is Z^T P: Z's columns are orthonormal, so these are
-    // the coarse motions projected onto those the linear rows allow (Z leaves pinned
-    // coordinates out). Without Z, pinned coordinates are fixed unknowns, like fixed vertices.
+    // In reduced unknowns the coarse space is Z^T P: Z's columns are unit ones off K and, on
+    // K, null motions of the rows that are 1 at a vertex of their own, so these are near the
+    // coarse motions taken to the unknowns the linear rows leave (Z leaves pinned coordinates
+    // out). Without Z, pinned coordinates are fixed unknowns, like fixed vertices.
     if (cs->needsBasis())
       P = SparseMatrix(cs->basis().transpose() * P);
     else
