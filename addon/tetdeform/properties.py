@@ -97,7 +97,7 @@ class TetDeformSettings(PropertyGroup):
         description="Seconds TetGen may take to fill the mesh (or the cage object) with tets "
                     "before Bind stops it: a refinement that does not end stops there")
     cage_resolution: IntProperty(
-        name="Resolution", default=16, min=2, soft_max=64,
+        name="Resolution", default=32, min=2, soft_max=64,
         description="Voxels along the longest side of the object")
 
     # --- anchors and handles ---

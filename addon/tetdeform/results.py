@@ -26,9 +26,11 @@ def check_result(result):
     if status == "cancelled":
         raise UserError("The solve was cancelled; the mesh is unchanged")
     if status == "unreachable":
+        # A cage bind's tets are the cage's: more of them is a finer cage.
+        finer = ("bind with a finer cage (raise Resolution for a Voxel Cage)"
+                 if result.problem.embedding is not None else "bind with more tets")
         raise UserError(f"Unreachable target: {stats['message']} ({short}). Move the controls "
-                        "less far, anchor fewer vertices or bind with more tets; the mesh is "
-                        "unchanged")
+                        f"less far, anchor fewer vertices or {finer}; the mesh is unchanged")
     if result.ok:
         return
     if status == "time_limit":

@@ -34,11 +34,12 @@ double rotationAngle(const Mat4& from, const Mat4& to) {
 }
 
 // A basis of the span of N's columns that is as sparse as the span allows: each column is 1 at
-// one of a set of pivot rows (found by a column-pivoted QR of N^T) and 0 at the others, and its
-// entries below 1e-8 are rounding. The eigenvectors themselves mix a group's null motions into
-// columns dense over the group, and a dense column of Z makes the reduced Hessian Z^T H Z
-// dense over it: a Resolution 128 Voxel Cage's arm (groups of 1950 vertices, 400 null motions
-// each) passed 9 GB building it, where these columns keep 300 entries each at Resolution 96.
+// one of a set of pivot rows (found by a column-pivoted QR of N^T) and 0 at the others, its
+// entries below 1e-6 dropped (the rows then move by 4e-8 at most on the arm below, far within
+// the handles' 1e-6). The eigenvectors themselves mix a group's null motions into columns dense
+// over the group, and a dense column of Z makes the reduced Hessian Z^T H Z dense over it: a
+// Resolution 128 Voxel Cage's arm (groups of 1950 vertices, 400 null motions each) passed 9 GB
+// building it; with these columns it solves in 1.7 GB.
 Eigen::MatrixXd sparseBasis(const Eigen::MatrixXd& N) {
   if (N.cols() == 0) return N;
   const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(N.transpose());
@@ -46,7 +47,7 @@ Eigen::MatrixXd sparseBasis(const Eigen::MatrixXd& N) {
   for (Eigen::Index j = 0; j < N.cols(); ++j)
     pivots.row(j) = N.row(qr.colsPermutation().indices()(j));
   const Eigen::MatrixXd basis = N * pivots.partialPivLu().inverse();
-  return (basis.array().abs() > 1e-8).select(basis, 0.0);
+  return (basis.array().abs() > 1e-6).select(basis, 0.0);
 }
 
 }  // namespace

@@ -5,6 +5,8 @@ import math
 
 import bpy
 
+from support import addon, positions
+
 LENGTH, RADIUS = 4.0, 0.3
 
 
@@ -93,6 +95,15 @@ def arm_scene(scene, around=16, rings=33, painted=False):
     handle.control = armature
     handle.bone = "Lower"
     return body, armature
+
+
+def where_the_bone_puts(obj, group, bone="Lower"):
+    """(members, object-space positions) of the group's vertices moved by the bone alone."""
+    armature = obj.tetdeform.handles[0].control
+    members = addon.helpers.vertex_group_members(obj, group)
+    m = addon.skinning.bone_motion(obj, armature, bone)
+    rest = positions(obj)[members]
+    return members, rest @ m[:3, :3].T + m[:3, 3]
 
 
 def pose(armature, bone, degrees, axis=0):

@@ -26,15 +26,6 @@ def shown(obj):
     return scene.evaluated_positions(obj)
 
 
-def where_the_bone_puts(obj, group, bone="Lower"):
-    """(members, object-space positions) of the group's vertices moved by the bone alone."""
-    armature = obj.tetdeform.handles[0].control
-    members = addon.helpers.vertex_group_members(obj, group)
-    m = skinning.bone_motion(obj, armature, bone)
-    rest = positions(obj)[members]
-    return members, rest @ m[:3, :3].T + m[:3, 3]
-
-
 def enclosed_volume(points, triangles):
     a, b, c = (points[triangles[:, i]] for i in range(3))
     return float(np.einsum('ij,ij->i', a, np.cross(b, c)).sum() / 6.0)
@@ -45,7 +36,7 @@ def check_shows_the_solve(obj, what, volume_ratio=None):
     them, the shown tets flip-free (the solved interior with the shown surface), and the shown
     volume; returns the shown volume ratio."""
     now = shown(obj)
-    members, expected = where_the_bone_puts(obj, "Hand")
+    members, expected = character.where_the_bone_puts(obj, "Hand")
     error = float(np.linalg.norm(now[members] - expected, axis=1).max())
     check(error < SHOWN_TOLERANCE, f"{what}: the shown hand is {error:.2e} from where the bone "
                                    "puts it")
@@ -105,7 +96,7 @@ def solve_corrective():
     scene.activate(body)
     expect_error(bpy.ops.object.tetdeform_handle_rest, "armature's rest pose")
     character.pose(armature, "Lower", 0)
-    members, expected = where_the_bone_puts(body, "Hand")
+    members, expected = character.where_the_bone_puts(body, "Hand")
     check(np.allclose(expected, rest[members]), "at rest the bone puts the hand at rest")
     return body, armature
 

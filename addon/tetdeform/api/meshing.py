@@ -1,4 +1,6 @@
 """Making tet meshes: the surface check, TetGen (in a child process, mesher.py) and cages."""
+import numpy as np
+
 from .. import mesher
 from . import validate as check
 from .loader import native
@@ -47,7 +49,8 @@ def cage(V, F=None, kind="voxel", resolution=None, margin=1, padding=0.05, quali
     """A tet cage to deform instead of a mesh TetGen cannot take; embed() the mesh into it.
 
     kind "voxel": the voxels surface V, F touches and encloses, `resolution` (16) voxels along
-    the longest side, dilated by `margin`; "box": a grid of `resolution` (4) cells over the
+    the longest side of its faces' bounding box (vertices in no face do not count), dilated by
+    `margin`; "box": a grid of `resolution` (4) cells over the
     bounding box of V grown by `padding`; "user": V, F is the user's own closed cage surface,
     tetrahedralized with quality, max_volume, max_relative_volume, time_limit and cancel as in
     tetrahedralize()."""
@@ -61,7 +64,14 @@ def cage(V, F=None, kind="voxel", resolution=None, margin=1, padding=0.05, quali
         resolution = int(resolution or 16)
         if resolution < 1 or margin < 0:
             raise ValueError("resolution must be >= 1 and margin >= 0")
-        return TetMesh.from_native_tuple(native.voxel_cage(V, F, resolution, int(margin)))
+        # Only the faces size the grid: one stray loose vertex far off would coarsen every voxel
+        # (13,512 tets to 2,658 on a body). embed() still takes loose vertices, from the nearest
+        # tet when they are outside the cage.
+        used = np.unique(F)
+        index = np.zeros(len(V), np.int32)
+        index[used] = np.arange(len(used), dtype=np.int32)
+        return TetMesh.from_native_tuple(
+            native.voxel_cage(V[used], index[F], resolution, int(margin)))
     if kind == "user":
         try:
             # The cage's own vertices need not survive: Steiner points on its surface let TetGen
