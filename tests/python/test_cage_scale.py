@@ -54,8 +54,8 @@ def peak_megabytes(resolution):
 
 
 def test_fine_cage_memory_grows_with_its_tets():
-    """From Resolution 48 to 96 the dense basis took 18.7 kB more a tet (its Z^T H Z dense over
-    each group of rows: 1.45 GB at 96, past 9 GB at 128); the sparse one takes 3.8 kB."""
+    """From Resolution 48 to 96 the dense basis took 15.5 kB more a tet (its Z^T H Z dense over
+    each group of rows: 1.42 GB at 96, past 9 GB at 128); the sparse one takes 3.4 kB."""
     tets_small, small = peak_megabytes(48)
     tets_large, large = peak_megabytes(96)
     per_tet = (large - small) * 1024.0 / (tets_large - tets_small)
