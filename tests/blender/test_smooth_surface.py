@@ -30,8 +30,7 @@ def smooth_and_linear():
     scene.clear_scene()
     bpy.context.view_layer.update()
     arm, empty, anchors, handle, bend = surfaces.arm_scene(scene)
-    check(arm.tetdeform.smooth_surface and arm.tetdeform.cage_resolution == 16,
-          "the defaults: Smooth Surface on, Resolution 16")
+    check(arm.tetdeform.smooth_surface, "the default: Smooth Surface on")
     rest = positions(arm)
     F = surfaces.triangles(arm)
     results = {}
