@@ -1,12 +1,13 @@
 #include "tetdeform/objective.h"
 
-#include <cmath>
-#include <limits>
-#include <stdexcept>
-#include <string>
-
 #include <Eigen/Cholesky>
 #include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <numeric>
+#include <stdexcept>
+#include <string>
 
 #include "parallel.h"
 #include "tetdeform/flip_bound.h"
@@ -66,20 +67,108 @@ Mat3 Objective::deformationGradient(const Points& X, int k) const {
   return edgeMatrix(X, mesh_->tets(), terms_[k].tet) * terms_[k].B;
 }
 
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+}  // namespace
+
+namespace {
+
+constexpr double kTargetBand = 0.05;  // width of a part's band of log det U
+
+}  // namespace
+
+void Objective::averageVolume() {
+  if (kappa_ == 0.0 || numWeights() > 0) return;
+  const TetMesh& mesh = *mesh_;
+  const int n = static_cast<int>(terms_.size());
+  // Connected pieces: union-find over the terms' vertices.
+  std::vector<int> root(mesh.numVertices());
+  std::iota(root.begin(), root.end(), 0);
+  auto find = [&root](int v) {
+    while (root[v] != v) v = root[v] = root[root[v]];
+    return v;
+  };
+  for (const Term& t : terms_)
+    for (int a = 1; a < 4; ++a) root[find(mesh.tets()(t.tet, a))] = find(mesh.tets()(t.tet, 0));
+  // A part: one piece and one band of target volume change det U = 1 / (det B det A), 5% wide
+  // in log det U, so that a region grown by a scale target (Fig. 5) keeps its own volume while a
+  // painted gradient of targets makes a few parts, not one per tet.
+  std::map<std::pair<int, long long>, int> part;
+  term_group_.resize(n);
+  for (int k = 0; k < n; ++k) {
+    const Term& t = terms_[k];
+    const double target = -std::log(t.B.determinant() * 6.0 * mesh.restVolume(t.tet));
+    const std::pair<int, long long> key{find(mesh.tets()(t.tet, 0)),
+                                        std::llround(target / kTargetBand)};
+    term_group_[k] = part.emplace(key, static_cast<int>(part.size())).first->second;
+  }
+  group_start_.assign(part.size() + 1, 0);
+  for (int g : term_group_) ++group_start_[g + 1];
+  for (size_t g = 0; g < part.size(); ++g) group_start_[g + 1] += group_start_[g];
+  group_terms_.resize(n);
+  std::vector<int> fill(group_start_.begin(), group_start_.end() - 1);
+  for (int k = 0; k < n; ++k) group_terms_[fill[term_group_[k]]++] = k;
+}
+
+bool Objective::volumeState(const Points& X, VolumeState& s) const {
+  const int n = static_cast<int>(terms_.size()), ng = numVolumeGroups();
+  s.det.resize(n);
+  s.pressure.resize(n);
+  s.ratio.resize(ng);
+  s.curvature.resize(ng);
+  int flat = 0;
+#pragma omp parallel for reduction(+ : flat) schedule(static) if (n >= kParallelMinimum)
+  for (int k = 0; k < n; ++k) {
+    s.det[k] = deformationGradient(X, k).determinant();
+    if (!(s.det[k] > kDetEpsilon)) ++flat;
+  }
+  if (flat) return false;
+  std::vector<double> slope(ng);
+  s.energy = 0.0;
+  for (int g = 0; g < ng; ++g) {
+    double w = 0.0, v = 0.0;
+    for (int i = group_start_[g]; i < group_start_[g + 1]; ++i) {
+      w += terms_[group_terms_[i]].weight;
+      v += terms_[group_terms_[i]].weight * s.det[group_terms_[i]];
+    }
+    const double r = w > 0.0 ? v / w : 1.0, l = std::log(r);
+    s.ratio[g] = r;
+    // phi = (log r)^2: phi' = 2 log r / r, phi'' = 2 (1 - log r) / r^2; dr/d(det J_k) = w_k / W_g
+    // turns W_g kappa phi' into kappa phi' per unit of the term's weight.
+    slope[g] = 2.0 * kappa_ * l / r;
+    s.curvature[g] = w > 0.0 ? 2.0 * kappa_ * (1.0 - l) / (r * r * w) : 0.0;
+    s.energy += w * kappa_ * l * l;
+  }
+  for (int k = 0; k < n; ++k) s.pressure[k] = slope[term_group_[k]];
+  return true;
+}
+
 double Objective::energy(const Points& X) const {
   double E = 0.0;
   const int n = static_cast<int>(terms_.size());
+  const double kappa = averagesVolume() ? 0.0 : kappa_;
 #pragma omp parallel for reduction(+ : E) schedule(static) if (n >= kParallelMinimum)
   for (int k = 0; k < n; ++k)
-    E += terms_[k].weight * energyValue(metric_, deformationGradient(X, k), kappa_);
-  return E;
+    E += terms_[k].weight * energyValue(metric_, deformationGradient(X, k), kappa);
+  if (!averagesVolume() || !std::isfinite(E)) return E;
+  VolumeState s;
+  return volumeState(X, s) ? E + s.energy : kInf;
 }
 
 std::vector<double> Objective::termEnergies(const Points& X) const {
   std::vector<double> e(terms_.size());
   const int n = static_cast<int>(terms_.size());
+  const double kappa = averagesVolume() ? 0.0 : kappa_;
 #pragma omp parallel for schedule(static) if (n >= kParallelMinimum)
-  for (int k = 0; k < n; ++k) e[k] = energyValue(metric_, deformationGradient(X, k), kappa_);
+  for (int k = 0; k < n; ++k) e[k] = energyValue(metric_, deformationGradient(X, k), kappa);
+  VolumeState s;
+  if (!averagesVolume() || !volumeState(X, s)) return e;
+  for (int k = 0; k < n; ++k) {
+    const double l = std::log(s.ratio[term_group_[k]]);
+    e[k] += kappa_ * l * l;
+  }
   return e;
 }
 
@@ -109,6 +198,9 @@ void Objective::setBlend(std::vector<Mat3> S, const Eigen::VectorXd& weights) {
     for (size_t k = 0; k < terms_.size(); ++k) base_[k] = terms_[k].B;
   }
   S_ = std::move(S);
+  group_start_.clear();  // the per-part volume term is not for blends (averageVolume)
+  group_terms_.clear();
+  term_group_.clear();
   weights_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(n));
   setWeights(weights);
 }
