@@ -217,7 +217,6 @@ double Assembler::evaluate(const Points& X, Eigen::VectorXd* gradient, HessianKi
   const auto& terms = objective_.terms();
   const Metric metric = objective_.metric();
   const bool averaged = objective_.averagesVolume();
-  const double kappa = averaged ? 0.0 : objective_.volumeStiffness();
   const int nv = mesh.numVertices();
   Objective::VolumeState volume;
   if (averaged) {
@@ -256,6 +255,7 @@ double Assembler::evaluate(const Points& X, Eigen::VectorXd* gradient, HessianKi
         const double weight = term_weights ? (*term_weights)[term_order_[idx]] : term.weight;
         const Mat3 J = edgeMatrix(X, tets, term.tet) * term.B;
         const double pressure = averaged ? volume.pressure[term_order_[idx]] : 0.0;
+        const double kappa = objective_.termStiffness(term_order_[idx]);
         double psi;
         Mat3 P;
         Eigen::Matrix<double, 3, 4> g;

@@ -70,12 +70,7 @@ Mat3 Objective::deformationGradient(const Points& X, int k) const {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-}  // namespace
-
-namespace {
-
-constexpr double kTargetBand = 0.05;  // width of a part's band of log det U
+constexpr int kMinPartTerms = 64;  // smaller parts keep the per-tet volume term
 
 }  // namespace
 
@@ -92,24 +87,36 @@ void Objective::averageVolume() {
   };
   for (const Term& t : terms_)
     for (int a = 1; a < 4; ++a) root[find(mesh.tets()(t.tet, a))] = find(mesh.tets()(t.tet, 0));
-  // A part: one piece and one band of target volume change det U = 1 / (det B det A), 5% wide
-  // in log det U, so that a region grown by a scale target (Fig. 5) keeps its own volume while a
-  // painted gradient of targets makes a few parts, not one per tet.
+  // A part: one piece and one target volume change det U = 1 / (det B det A) (to a relative
+  // 1e-9), so that a region grown by a scale target (Fig. 5) keeps its own volume. The terms of
+  // a part of fewer than kMinPartTerms (tets of a painted gradient of targets) keep the per-tet
+  // term: alone it is the same energy, and a few together would lock much as they did, each
+  // part costing a dense column.
   std::map<std::pair<int, long long>, int> part;
-  term_group_.resize(n);
+  std::vector<int> key_of(n), size;
   for (int k = 0; k < n; ++k) {
     const Term& t = terms_[k];
     const double target = -std::log(t.B.determinant() * 6.0 * mesh.restVolume(t.tet));
-    const std::pair<int, long long> key{find(mesh.tets()(t.tet, 0)),
-                                        std::llround(target / kTargetBand)};
-    term_group_[k] = part.emplace(key, static_cast<int>(part.size())).first->second;
+    const std::pair<int, long long> key{find(mesh.tets()(t.tet, 0)), std::llround(target * 1e9)};
+    key_of[k] = part.emplace(key, static_cast<int>(part.size())).first->second;
+    size.resize(part.size(), 0);
+    ++size[key_of[k]];
   }
-  group_start_.assign(part.size() + 1, 0);
-  for (int g : term_group_) ++group_start_[g + 1];
-  for (size_t g = 0; g < part.size(); ++g) group_start_[g + 1] += group_start_[g];
-  group_terms_.resize(n);
+  std::vector<int> group_of(part.size(), -1);
+  int ng = 0;
+  for (size_t p = 0; p < part.size(); ++p)
+    if (size[p] >= kMinPartTerms) group_of[p] = ng++;
+  term_group_.resize(n);
+  group_start_.assign(ng + 1, 0);
+  for (int k = 0; k < n; ++k) {
+    term_group_[k] = group_of[key_of[k]];
+    if (term_group_[k] >= 0) ++group_start_[term_group_[k] + 1];
+  }
+  for (int g = 0; g < ng; ++g) group_start_[g + 1] += group_start_[g];
+  group_terms_.resize(group_start_[ng]);
   std::vector<int> fill(group_start_.begin(), group_start_.end() - 1);
-  for (int k = 0; k < n; ++k) group_terms_[fill[term_group_[k]]++] = k;
+  for (int k = 0; k < n; ++k)
+    if (term_group_[k] >= 0) group_terms_[fill[term_group_[k]]++] = k;
 }
 
 bool Objective::volumeState(const Points& X, VolumeState& s) const {
@@ -141,17 +148,16 @@ bool Objective::volumeState(const Points& X, VolumeState& s) const {
     s.curvature[g] = w > 0.0 ? 2.0 * kappa_ * (1.0 - l) / (r * r * w) : 0.0;
     s.energy += w * kappa_ * l * l;
   }
-  for (int k = 0; k < n; ++k) s.pressure[k] = slope[term_group_[k]];
+  for (int k = 0; k < n; ++k) s.pressure[k] = term_group_[k] >= 0 ? slope[term_group_[k]] : 0.0;
   return true;
 }
 
 double Objective::energy(const Points& X) const {
   double E = 0.0;
   const int n = static_cast<int>(terms_.size());
-  const double kappa = averagesVolume() ? 0.0 : kappa_;
 #pragma omp parallel for reduction(+ : E) schedule(static) if (n >= kParallelMinimum)
   for (int k = 0; k < n; ++k)
-    E += terms_[k].weight * energyValue(metric_, deformationGradient(X, k), kappa);
+    E += terms_[k].weight * energyValue(metric_, deformationGradient(X, k), termStiffness(k));
   if (!averagesVolume() || !std::isfinite(E)) return E;
   VolumeState s;
   return volumeState(X, s) ? E + s.energy : kInf;
@@ -160,12 +166,13 @@ double Objective::energy(const Points& X) const {
 std::vector<double> Objective::termEnergies(const Points& X) const {
   std::vector<double> e(terms_.size());
   const int n = static_cast<int>(terms_.size());
-  const double kappa = averagesVolume() ? 0.0 : kappa_;
 #pragma omp parallel for schedule(static) if (n >= kParallelMinimum)
-  for (int k = 0; k < n; ++k) e[k] = energyValue(metric_, deformationGradient(X, k), kappa);
+  for (int k = 0; k < n; ++k)
+    e[k] = energyValue(metric_, deformationGradient(X, k), termStiffness(k));
   VolumeState s;
   if (!averagesVolume() || !volumeState(X, s)) return e;
   for (int k = 0; k < n; ++k) {
+    if (term_group_[k] < 0) continue;
     const double l = std::log(s.ratio[term_group_[k]]);
     e[k] += kappa_ * l * l;
   }

@@ -27,10 +27,11 @@ Mat3 perturbed(const Mat3& J, int i, double h) {
   return K;
 }
 
-// A 2 x 2 x 4 bar, its upper half given a scale target (two parts: one piece, two det U), and
-// positions deformed smoothly and jittered, flip-free.
+// A 2 x 2 x 8 bar (96 tets a half), its upper half given a scale target (two parts: one piece, two
+// det U; and tet 0 a third det U of its own), and positions deformed smoothly and jittered,
+// flip-free.
 struct Scene {
-  TetMesh mesh = makeBar(2, 2, 4, 1.0, 1.0, 2.0);
+  TetMesh mesh = makeBar(2, 2, 8, 1.0, 1.0, 2.0);
   std::vector<Mat3> U;
   Points X;
   Scene() {
@@ -39,6 +40,7 @@ struct Scene {
       for (int a = 0; a < 4; ++a) z += mesh.rest()(mesh.tets()(t, a), 2) / 4.0;
       U.push_back(z > 1.0 ? Mat3(Vec3(1.3, 1.1, 0.9).asDiagonal()) : Mat3::Identity());
     }
+    U[0] = Vec3(1.05, 1.0, 1.0).asDiagonal();  // alone in its part: the per-tet term
     std::mt19937 rng(7);
     std::uniform_real_distribution<double> u(-0.03, 0.03);
     X = mesh.rest();
@@ -113,9 +115,13 @@ TEST(VolumeParts, EnergyIsThePartsVolumeTerm) {
     const Objective obj = s.objective(m, 4.0);
     ASSERT_TRUE(obj.averagesVolume());
     EXPECT_EQ(obj.numVolumeGroups(), 2);  // one piece, two target volumes
-    // sum_k w_k Psi_k + sum_g W_g kappa (log r_g)^2, written out.
+    // sum_k w_k Psi_k + sum_g W_g kappa (log r_g)^2 + tet 0's w_0 kappa (log det J_0)^2.
     const Objective plain(s.mesh, scaledDeformationTerms(s.mesh, s.U), m);
-    double expected = plain.energy(s.X);
+    EXPECT_EQ(obj.termStiffness(0), 4.0);
+    EXPECT_EQ(obj.termStiffness(1), 0.0);
+    double expected = plain.energy(s.X) +
+                      obj.terms()[0].weight * 4.0 *
+                          std::pow(std::log(obj.deformationGradient(s.X, 0).determinant()), 2);
     for (int g = 0; g < obj.numVolumeGroups(); ++g) {
       double w = 0.0, v = 0.0;
       for (auto [k, end] = obj.groupTerms(g); k != end; ++k) {

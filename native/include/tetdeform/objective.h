@@ -71,8 +71,8 @@ class Objective {
   // S_ki: example i's blend matrix of term k.
   const Mat3& blendMatrix(int k, int i) const { return S_[k * numWeights() + i]; }
   // The volume term per part instead of per tet: sum_g W_g kappa (log r_g)^2 over the parts g
-  // (the terms of one connected piece of the mesh whose target volume change det U lies in one
-  // 5% band), r_g =
+  // (the terms of one connected piece of the mesh with one target volume change det U; those of
+  // a part of fewer than 64 terms keep the per-tet term), r_g =
   // sum w_k det J_k / W_g their volume ratio, W_g = sum w_k, in place of each term's
   // w_k kappa (log det J_k)^2. One volume constraint per tet locks a linear tet mesh (too few
   // free modes are left to bend its surface, which dents); one per part leaves LSD its local
@@ -82,6 +82,10 @@ class Objective {
   // kappa (log r_g)^2 of its part. No effect with kappa 0 or with a blend.
   void averageVolume();
   bool averagesVolume() const { return !group_start_.empty(); }
+  // The per-tet volume stiffness of term k: kappa, or 0 for a term of a part.
+  double termStiffness(int k) const {
+    return averagesVolume() && term_group_[k] >= 0 ? 0.0 : kappa_;
+  }
   int numVolumeGroups() const { return static_cast<int>(group_start_.size()) - 1; }
   // The terms of part g.
   std::pair<const int*, const int*> groupTerms(int g) const {
@@ -114,7 +118,7 @@ class Objective {
   double kappa_ = 0.0;
   std::vector<Mat3> base_, S_;  // with a blend: the terms' own B, and S (#terms * n)
   Eigen::VectorXd weights_;
-  // With averageVolume: the parts' terms (CSR) and each term's part.
+  // With averageVolume: the parts' terms (CSR) and each term's part (-1: alone).
   std::vector<int> group_start_, group_terms_, term_group_;
 };
 
