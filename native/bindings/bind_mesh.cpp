@@ -98,14 +98,14 @@ void bindMesh(py::module_& m) {
         ResultMetrics r;
         {
           py::gil_scoped_release release;
-          r = computeMetrics(mesh, X, which, volume_stiffness, U, true);
+          r = computeMetrics(mesh, X, which, volume_stiffness, U);
         }
         return metricsDict(r);
       },
       py::arg("mesh"), py::arg("positions"), py::arg("metric") = "lsd",
       py::arg("volume_stiffness") = 0.0, py::arg("tet_scale") = py::none(),
       "Volume ratio, stretch, min/max det J, inverted tets, energies of positions (those the "
-      "solver minimises with volume_stiffness, per part, and the (#T, 3, 3) tet_scale targets).");
+      "solver minimises with volume_stiffness and the (#T, 3, 3) tet_scale targets).");
 }
 
 }  // namespace tetdeform::python

@@ -48,7 +48,6 @@ Objective deformationObjective(const TetMesh& mesh, const std::string& metric,
     objective.setBlend(learningStretches(source, examples, include_rest),
                        learningStartWeights(static_cast<int>(examples.size()), include_rest));
   }
-  objective.averageVolume();
   return objective;
 }
 
@@ -189,8 +188,8 @@ void bindSolver(py::module_& m) {
       "solve",
       [](const TetMesh& mesh, const Constraints& constraints, const Points& start,
          const std::string& metric, SolverOptions options, py::object progress, CancelToken* cancel,
-         double volume_stiffness, const py::object& tet_scale, const std::vector<Points>& examples,
-         const py::object& example_rest, bool include_rest) {
+         double volume_stiffness, const py::object& tet_scale,
+         const std::vector<Points>& examples, const py::object& example_rest, bool include_rest) {
         const Objective objective = deformationObjective(mesh, metric, volume_stiffness, tet_scale,
                                                          examples, example_rest, include_rest);
         ProgressBridge bridge(progress);
@@ -213,12 +212,11 @@ void bindSolver(py::module_& m) {
       py::arg("example_rest") = py::none(), py::arg("include_rest") = true,
       "Minimises the distortion energy of mesh from start subject to constraints, with the GIL "
       "released. progress(iteration, energy) may return False to stop; cancel is a "
-      "CancelToken; volume_stiffness adds kappa (log r)^2 per part (Objective::averageVolume); "
-      "tet_scale, a (#T, 3, 3) array of per-tet target maps U, minimises Psi(J U^-1) (Fig. 5); "
-      "examples, poses (#V, 3) of a source with the mesh's tets and rest example_rest (default "
-      "the mesh's own), make it deformation learning (Eq. 9), the rest pose an example too when "
-      "include_rest. Returns a dict with positions, the blend weights (learning) and the "
-      "solver's figures.");
+      "CancelToken; volume_stiffness adds kappa (log det J)^2 per tet; tet_scale, a (#T, 3, 3) "
+      "array of per-tet target maps U, minimises Psi(J U^-1) (Fig. 5); examples, poses (#V, 3) "
+      "of a source with the mesh's tets and rest example_rest (default the mesh's own), make it "
+      "deformation learning (Eq. 9), the rest pose an example too when include_rest. Returns a "
+      "dict with positions, the blend weights (learning) and the solver's figures.");
 
   py::class_<Session>(m, "Session",
                       "A solve kept alive across target changes (live editing): see solver.h.")

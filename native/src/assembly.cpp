@@ -6,7 +6,6 @@
 #include <limits>
 #include <stdexcept>
 
-#include "matrix3.h"
 #include "parallel.h"
 #include "spectral.h"
 
@@ -174,7 +173,6 @@ Assembler::Assembler(const Objective& objective, std::vector<char> constrained, 
         if (stored) block_[16 * t + 4 * a + b] = offset(r, c);
       }
   }
-
   for (int v = 0; v < nv; ++v)
     if (constrained_[v]) identity_.push_back(offset(v, v));
 
@@ -182,30 +180,6 @@ Assembler::Assembler(const Objective& objective, std::vector<char> constrained, 
   // Enough chunks per colour for two threads, few enough to keep chunks cache-sized.
   const int chunk = std::clamp(static_cast<int>(term_order_.size()) / 64, 16, 512);
   colourChunks(objective, term_order_, chunk, chunk_start_, chunk_order_, color_start_);
-}
-
-void Assembler::lowRankPart(const Objective::VolumeState& volume,
-                            const std::vector<Eigen::Matrix<double, 3, 4>>& det_gradient,
-                            HessianKind kind, const Eigen::VectorXd* dx, Eigen::VectorXd* hdx) {
-  const auto& tets = objective_.mesh().tets();
-  const auto& terms = objective_.terms();
-  const int ng = objective_.numVolumeGroups();
-  Eigen::MatrixXd Q = Eigen::MatrixXd::Zero(3 * objective_.mesh().numVertices(), ng);
-  Eigen::VectorXd C(ng);
-  for (int g = 0; g < ng; ++g) {
-    // The projection drops a negative curvature (a part grown past e times its volume).
-    C(g) = kind == HessianKind::Exact ? volume.curvature[g] : std::max(volume.curvature[g], 0.0);
-    const auto [begin, end] = objective_.groupTerms(g);
-    for (const int* k = begin; k != end; ++k)
-      for (int a = 0; a < 4; ++a)
-        Q.col(g).segment<3>(3 * tets(terms[*k].tet, a)) += det_gradient[*k].col(a);
-    if (hdx) *hdx += C(g) * Q.col(g).dot(*dx) * Q.col(g);
-  }
-  if (kind == HessianKind::None) return;
-  for (size_t v = 0; v < constrained_.size(); ++v)  // their rows are the identity's
-    if (constrained_[v]) Q.middleRows<3>(3 * v).setZero();
-  low_rank_ = std::move(Q);
-  low_rank_scale_ = C;
 }
 
 double Assembler::evaluate(const Points& X, Eigen::VectorXd* gradient, HessianKind kind,
@@ -216,22 +190,14 @@ double Assembler::evaluate(const Points& X, Eigen::VectorXd* gradient, HessianKi
   const auto& tets = mesh.tets();
   const auto& terms = objective_.terms();
   const Metric metric = objective_.metric();
-  const bool averaged = objective_.averagesVolume();
+  const double kappa = objective_.volumeStiffness();
   const int nv = mesh.numVertices();
-  Objective::VolumeState volume;
-  if (averaged) {
-    // The rates of an averaged term are not linear in the weights.
-    if (term_weights) throw std::logic_error("Assembler: term weights with an averaged volume");
-    if (!objective_.volumeState(X, volume)) return std::numeric_limits<double>::infinity();
-  }
   gradient->setZero(3 * nv);
   if (hdx) hdx->setZero(3 * nv);
   double* values = H_.valuePtr();
   const bool hessian = kind != HessianKind::None;
   if (hessian) std::fill(values, values + H_.nonZeros(), 0.0);
   const bool need_he = hessian || hdx;
-  // Per term w_k d(det J_k)/dx, for the groups' rank-one Hessians.
-  std::vector<Eigen::Matrix<double, 3, 4>> det_gradient(averaged && need_he ? terms.size() : 0);
   const int nw = blend ? objective_.numWeights() : 0;
   // Per chunk: dE/dw and the lower triangle of d2E/dw2, summed once the loop is done (chunks of
   // one colour run in parallel; their vertices, and so their rows of xw, are disjoint).
@@ -254,8 +220,6 @@ double Assembler::evaluate(const Points& X, Eigen::VectorXd* gradient, HessianKi
         const Term& term = terms[term_order_[idx]];
         const double weight = term_weights ? (*term_weights)[term_order_[idx]] : term.weight;
         const Mat3 J = edgeMatrix(X, tets, term.tet) * term.B;
-        const double pressure = averaged ? volume.pressure[term_order_[idx]] : 0.0;
-        const double kappa = objective_.termStiffness(term_order_[idx]);
         double psi;
         Mat3 P;
         Eigen::Matrix<double, 3, 4> g;
@@ -264,31 +228,26 @@ double Assembler::evaluate(const Points& X, Eigen::VectorXd* gradient, HessianKi
         Mat9 HJ;
         SpectralHessian S;
         if (kind == HessianKind::Exact) {
-          finite = energyGradient(metric, J, psi, P, kappa, pressure) &&
-                   energyHessian(metric, J, HJ, kappa, pressure);
+          finite = energyGradient(metric, J, psi, P, kappa) && energyHessian(metric, J, HJ, kappa);
           if (finite) elementDerivatives(term.B, weight, P, &HJ, g, &He);
         } else if (need_he) {
           // The projected Hessian goes from the SVD frame straight to the vertices.
-          finite = projectedSpectral(metric, J, psi, P, S, kappa, pressure);
+          finite = projectedSpectral(metric, J, psi, P, S, kappa);
           if (finite) {
             const Eigen::Matrix<double, 4, 3> W = vertexMap(term.B);
             g.noalias() = weight * P * W.transpose();
             He.noalias() = sandwich<4>(S, W * S.V, weight);
           }
         } else {
-          finite = energyGradient(metric, J, psi, P, kappa, pressure);
+          finite = energyGradient(metric, J, psi, P, kappa);
           if (finite) elementDerivatives(term.B, weight, P, nullptr, g, nullptr);
         }
         if (!finite) {
           ++infinite;
           continue;
         }
-        // The pressure's p det J only linearises the groups' energy, added once below.
-        energy += weight * (averaged ? psi - pressure * volume.det[term_order_[idx]] : psi);
+        energy += weight * psi;
         const auto v = tets.row(term.tet);
-        if (!det_gradient.empty())
-          det_gradient[term_order_[idx]].noalias() =
-              weight * cofactor(J) * vertexMap(term.B).transpose();
         if (nw) {
           // J = F M(w) with F = X_e W_base: dJ/dw_i = F S_i, and the coupling's exact part
           // d(P : X_e W_i)/dX_e = P W_i^T with W_i = vertexMap(B_base S_i).
@@ -338,10 +297,6 @@ double Assembler::evaluate(const Points& X, Eigen::VectorXd* gradient, HessianKi
     }
   }
   if (infinite) return std::numeric_limits<double>::infinity();
-  if (averaged) {
-    energy += volume.energy;
-    if (need_he) lowRankPart(volume, det_gradient, kind, dx, hdx);
-  }
   if (blend) {
     Eigen::VectorXd total = Eigen::VectorXd::Zero(nw + nw * nw);
     for (const Eigen::VectorXd& sums : weight_sums) total += sums;

@@ -39,22 +39,11 @@ class Assembler {
                   BlendDerivatives* blend = nullptr,
                   const std::vector<double>* term_weights = nullptr);
 
-  // The Hessian is hessian() + Q diag(C) Q^T with the low-rank part (Q, C) of a per-part volume
-  // term (Objective::averageVolume; empty without one): one dense column per part, which the
-  // sparse pattern could not hold.
   const SparseMatrix& hessian() const { return H_; }
-  const Eigen::MatrixXd& lowRank() const { return low_rank_; }
-  const Eigen::VectorXd& lowRankScale() const { return low_rank_scale_; }
   bool full() const { return full_; }
   int numColors() const { return static_cast<int>(color_start_.size()) - 1; }
 
  private:
-  // The per-part volume term's rank-one Hessians (Objective::averageVolume) into low_rank_ and
-  // low_rank_scale_, and their product with dx into hdx.
-  void lowRankPart(const Objective::VolumeState& volume,
-                   const std::vector<Eigen::Matrix<double, 3, 4>>& det_gradient, HessianKind kind,
-                   const Eigen::VectorXd* dx, Eigen::VectorXd* hdx);
-
   const Objective& objective_;
   std::vector<char> constrained_;
   bool full_;
@@ -69,8 +58,6 @@ class Assembler {
   std::vector<int>
       color_start_;  // chunks of colour c: chunk_order_[color_start_[c] .. color_start_[c+1])
   std::vector<int> identity_;  // per constrained vertex, offset of its diagonal block
-  Eigen::MatrixXd low_rank_;   // Q (3 #V by #parts), constrained rows zero
-  Eigen::VectorXd low_rank_scale_;  // C (#parts)
 };
 
 // W = G^T B (4x3), the map with J = X_e W for X_e = [x0 x1 x2 x3]: row 0 is minus the column

@@ -68,10 +68,9 @@ Invariants volumeTerm(double kappa, double I3) {
 
 // LSD = I2/(6 I3) + I2/(6 I3^(1/3))  (the paper's L_s with the factor 1/2, minimum 1);
 // IMR = I2 / (3 I3^(2/3)); STRETCH = I2 / 3 (used here only with a volume term); nothing for
-// ARAP, which is not an f(I2, I3) (its callers add it). Plus the volume term of stiffness kappa
-// and the pressure term pressure * I3. Callers guarantee I3 > kDetEpsilon when kappa > 0 or the
-// metric has a barrier.
-Invariants invariants(Metric m, double I2, double I3, double kappa, double pressure) {
+// ARAP, which is not an f(I2, I3) (its callers add it). Plus the volume term of stiffness kappa.
+// Callers guarantee I3 > kDetEpsilon when kappa > 0 or the metric has a barrier.
+Invariants invariants(Metric m, double I2, double I3, double kappa) {
   Invariants r{};
   if (m == Metric::STRETCH) {
     r.f = I2 / 3.0;
@@ -94,10 +93,6 @@ Invariants invariants(Metric m, double I2, double I3, double kappa, double press
     r.f33 = 10.0 / 27.0 * I2 * p / (I3 * I3);
   }
   if (kappa > 0.0) r += volumeTerm(kappa, I3);
-  if (pressure != 0.0) {
-    r.f += pressure * I3;
-    r.f3 += pressure;
-  }
   return r;
 }
 
@@ -247,11 +242,11 @@ double energyValue(Metric m, const Mat3& J, double kappa) {
     psi = arapValue(s);
     if (kappa == 0.0) return psi;
   }
-  return psi + invariants(m, J.squaredNorm(), I3, kappa, 0.0).f;
+  return psi + invariants(m, J.squaredNorm(), I3, kappa).f;
 }
 
-bool energyGradient(Metric m, const Mat3& J, double& psi, Mat3& P, double kappa, double pressure) {
-  if (m == Metric::STRETCH && kappa == 0.0 && pressure == 0.0) {
+bool energyGradient(Metric m, const Mat3& J, double& psi, Mat3& P, double kappa) {
+  if (m == Metric::STRETCH && kappa == 0.0) {
     psi = J.squaredNorm() / 3.0;
     P = 2.0 / 3.0 * J;
     return true;
@@ -266,16 +261,16 @@ bool energyGradient(Metric m, const Mat3& J, double& psi, Mat3& P, double kappa,
     rotationVariantSvd(J, U, s, V);
     psi = arapValue(s);
     P = 2.0 * (J - U * V.transpose());
-    if (kappa == 0.0 && pressure == 0.0) return true;
+    if (kappa == 0.0) return true;
   }
-  const Invariants f = invariants(m, J.squaredNorm(), I3, kappa, pressure);
+  const Invariants f = invariants(m, J.squaredNorm(), I3, kappa);
   psi += f.f;
   P += invariantGradient(f, J);
   return true;
 }
 
-bool energyHessian(Metric m, const Mat3& J, Mat9& H, double kappa, double pressure) {
-  if (m == Metric::STRETCH && kappa == 0.0 && pressure == 0.0) {
+bool energyHessian(Metric m, const Mat3& J, Mat9& H, double kappa) {
+  if (m == Metric::STRETCH && kappa == 0.0) {
     H = 2.0 / 3.0 * Mat9::Identity();
     return true;
   }
@@ -289,9 +284,9 @@ bool energyHessian(Metric m, const Mat3& J, Mat9& H, double kappa, double pressu
     SpectralHessian S{U, V, {}, {}, {}};
     frameBlocks(arapEigensystem(s), false, S);
     H = sandwich(S, V);
-    if (kappa == 0.0 && pressure == 0.0) return true;
+    if (kappa == 0.0) return true;
   }
-  H += invariantHessian(invariants(m, J.squaredNorm(), I3, kappa, pressure), J);
+  H += invariantHessian(invariants(m, J.squaredNorm(), I3, kappa), J);
   return true;
 }
 
@@ -300,8 +295,8 @@ bool energyHessian(Metric m, const Mat3& J, Mat9& H, double kappa, double pressu
 // and flip eigenvalues by +-f3 s_k and the scaling block by f3 s_k off the diagonal and
 // f33 (dI3/ds)(dI3/ds)^T; the clamp acts on the sum.
 bool projectedSpectral(Metric m, const Mat3& J, double& psi, Mat3& P, SpectralHessian& S,
-                       double kappa, double pressure) {
-  if (m == Metric::STRETCH && kappa == 0.0 && pressure == 0.0) {
+                       double kappa) {
+  if (m == Metric::STRETCH && kappa == 0.0) {
     energyGradient(m, J, psi, P);
     S.U.setIdentity();
     S.V.setIdentity();
@@ -314,7 +309,7 @@ bool projectedSpectral(Metric m, const Mat3& J, double& psi, Mat3& P, SpectralHe
   if (hasBarrier(m, kappa) && !(I3 > kDetEpsilon)) return false;
   Vec3 s;
   rotationVariantSvd(J, S.U, s, S.V);
-  const Invariants f = invariants(m, J.squaredNorm(), I3, kappa, pressure);
+  const Invariants f = invariants(m, J.squaredNorm(), I3, kappa);
   psi = f.f;
   P = invariantGradient(f, J);
   Eigensystem es = invariantEigensystem(f, s);
@@ -327,10 +322,9 @@ bool projectedSpectral(Metric m, const Mat3& J, double& psi, Mat3& P, SpectralHe
   return true;
 }
 
-bool energyProjected(Metric m, const Mat3& J, double& psi, Mat3& P, Mat9& H, double kappa,
-                     double pressure) {
+bool energyProjected(Metric m, const Mat3& J, double& psi, Mat3& P, Mat9& H, double kappa) {
   SpectralHessian S;
-  if (!projectedSpectral(m, J, psi, P, S, kappa, pressure)) return false;
+  if (!projectedSpectral(m, J, psi, P, S, kappa)) return false;
   H = sandwich(S, S.V);
   return true;
 }

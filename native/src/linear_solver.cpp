@@ -215,13 +215,7 @@ class Cholesky : public LinearSolverBase, public Factorization {
              bool definite_only) override {
     if (!factor(A, definite_only)) return false;
     const SerialCholmod serial;
-    if (low_rank_.cols() == 0) {
-      X = llt_.solve(B);
-    } else {
-      Eigen::MatrixXd BQ(B.rows(), B.cols() + low_rank_.cols());
-      BQ << B, low_rank_;
-      X = woodbury(llt_.solve(BQ), B.cols());
-    }
+    X = llt_.solve(B);
     return X.allFinite();
   }
   bool factor(const SparseMatrix& A, bool definite_only) override {
@@ -369,12 +363,8 @@ class ConjugateGradient : public LinearSolverBase {
              bool definite_only) override {
     const Preconditioner M = prepare(A);
     const bool blocks = hasBlockStructure(A);
-    // A rank-m part costs CG at most m more iterations, so it joins the product, not the
-    // preconditioner.
-    const Eigen::MatrixXd& Q = low_rank_;
     auto K = [&](const Eigen::VectorXd& u, Eigen::VectorXd& Ku) {
       symmetricProduct(A, u, Ku, blocks);
-      if (Q.cols()) Ku.noalias() += Q * low_rank_scale_.cwiseProduct(Q.transpose() * u);
     };
     X.setZero(B.rows(), B.cols());
     int total = 0;
@@ -461,13 +451,6 @@ class ConjugateGradient : public LinearSolverBase {
 };
 
 }  // namespace
-
-Eigen::MatrixXd LinearSolverBase::woodbury(const Eigen::MatrixXd& Y, Eigen::Index k) const {
-  const Eigen::Index m = low_rank_.cols();
-  const Eigen::MatrixXd CQtY = low_rank_scale_.asDiagonal() * (low_rank_.transpose() * Y);
-  const Eigen::MatrixXd M = Eigen::MatrixXd::Identity(m, m) + CQtY.rightCols(m);
-  return Y.leftCols(k) - Y.rightCols(m) * M.partialPivLu().solve(CQtY.leftCols(k));
-}
 
 bool LinearSolverBase::solveBordered(const SparseMatrix& A, const Eigen::MatrixXd& C,
                                      const Eigen::MatrixXd& D, const Eigen::VectorXd& b,

@@ -39,22 +39,8 @@ class LinearSolverBase {
   virtual std::string name() const = 0;
   // A coarse space P (3 #V by 3 #coarse) for CG's two-level preconditioner; Cholesky ignores it.
   virtual void setCoarseSpace(SparseMatrix P) { (void)P; }
-  // A low-rank part (a per-part volume term, Assembler::lowRank): solve() then solves with
-  // A + Q diag(C) Q^T (Q #rows(A) by m, one dense column per part, which A's pattern could not
-  // hold). Empty Q: none.
-  void setLowRank(Eigen::MatrixXd Q, Eigen::VectorXd C) {
-    low_rank_ = std::move(Q);
-    low_rank_scale_ = std::move(C);
-  }
   int iterations = 0;       // CG iterations of the last solve (all its columns)
   double tolerance = 1e-4;  // CG's relative residual; Cholesky ignores it
-
- protected:
-  // Woodbury's identity: from Y = A^-1 [B Q] (B's k columns first) the solution
-  // Y_B - Y_Q (I + C Q^T Y_Q)^-1 C Q^T Y_B of (A + Q C Q^T) X = B.
-  Eigen::MatrixXd woodbury(const Eigen::MatrixXd& Y, Eigen::Index k) const;
-  Eigen::MatrixXd low_rank_;
-  Eigen::VectorXd low_rank_scale_;
 };
 
 // Trilinear interpolation from a regular grid over the bounding box of X (#V by 3) with about

@@ -6,12 +6,11 @@
 #include <stdexcept>
 
 #include "parallel.h"
-#include "tetdeform/objective.h"
 
 namespace tetdeform {
 
 ResultMetrics computeMetrics(const TetMesh& mesh, const Points& X, Metric m, double kappa,
-                             const std::vector<Mat3>& scale, bool per_part) {
+                             const std::vector<Mat3>& scale) {
   ResultMetrics r;
   const int nt = mesh.numTets();
   const bool scaled = !scale.empty();
@@ -39,14 +38,6 @@ ResultMetrics computeMetrics(const TetMesh& mesh, const Points& X, Metric m, dou
     if (det <= 0.0) ++inverted;
   }
   const double total = mesh.totalRestVolume();
-  if (per_part && kappa > 0.0) {  // the energies of a per-part volume term
-    Objective obj(mesh, scaled ? scaledDeformationTerms(mesh, scale) : deformationTerms(mesh), m,
-                  kappa);
-    obj.averageVolume();
-    r.tet_energy = obj.termEnergies(X);
-    energy = obj.energy(X) * total;
-    max_energy = *std::max_element(r.tet_energy.begin(), r.tet_energy.end());
-  }
   r.volume_ratio = volume / total;
   r.stretch = stretch_num / stretch_den;
   r.min_det = min_det;

@@ -1,13 +1,12 @@
 #include "tetdeform/objective.h"
 
-#include <Eigen/Cholesky>
-#include <algorithm>
 #include <cmath>
 #include <limits>
-#include <map>
-#include <numeric>
 #include <stdexcept>
 #include <string>
+
+#include <Eigen/Cholesky>
+#include <algorithm>
 
 #include "parallel.h"
 #include "tetdeform/flip_bound.h"
@@ -67,115 +66,20 @@ Mat3 Objective::deformationGradient(const Points& X, int k) const {
   return edgeMatrix(X, mesh_->tets(), terms_[k].tet) * terms_[k].B;
 }
 
-namespace {
-
-constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr int kMinPartTerms = 64;  // smaller parts keep the per-tet volume term
-
-}  // namespace
-
-void Objective::averageVolume() {
-  if (kappa_ == 0.0 || numWeights() > 0) return;
-  const TetMesh& mesh = *mesh_;
-  const int n = static_cast<int>(terms_.size());
-  // Connected pieces: union-find over the terms' vertices.
-  std::vector<int> root(mesh.numVertices());
-  std::iota(root.begin(), root.end(), 0);
-  auto find = [&root](int v) {
-    while (root[v] != v) v = root[v] = root[root[v]];
-    return v;
-  };
-  for (const Term& t : terms_)
-    for (int a = 1; a < 4; ++a) root[find(mesh.tets()(t.tet, a))] = find(mesh.tets()(t.tet, 0));
-  // A part: one piece and one target volume change det U = 1 / (det B det A) (to a relative
-  // 1e-9), so that a region grown by a scale target (Fig. 5) keeps its own volume. The terms of
-  // a part of fewer than kMinPartTerms (tets of a painted gradient of targets) keep the per-tet
-  // term: alone it is the same energy, and a few together would lock much as they did, each
-  // part costing a dense column.
-  std::map<std::pair<int, long long>, int> part;
-  std::vector<int> key_of(n), size;
-  for (int k = 0; k < n; ++k) {
-    const Term& t = terms_[k];
-    const double target = -std::log(t.B.determinant() * 6.0 * mesh.restVolume(t.tet));
-    const std::pair<int, long long> key{find(mesh.tets()(t.tet, 0)), std::llround(target * 1e9)};
-    key_of[k] = part.emplace(key, static_cast<int>(part.size())).first->second;
-    size.resize(part.size(), 0);
-    ++size[key_of[k]];
-  }
-  std::vector<int> group_of(part.size(), -1);
-  int ng = 0;
-  for (size_t p = 0; p < part.size(); ++p)
-    if (size[p] >= kMinPartTerms) group_of[p] = ng++;
-  term_group_.resize(n);
-  group_start_.assign(ng + 1, 0);
-  for (int k = 0; k < n; ++k) {
-    term_group_[k] = group_of[key_of[k]];
-    if (term_group_[k] >= 0) ++group_start_[term_group_[k] + 1];
-  }
-  for (int g = 0; g < ng; ++g) group_start_[g + 1] += group_start_[g];
-  group_terms_.resize(group_start_[ng]);
-  std::vector<int> fill(group_start_.begin(), group_start_.end() - 1);
-  for (int k = 0; k < n; ++k)
-    if (term_group_[k] >= 0) group_terms_[fill[term_group_[k]]++] = k;
-}
-
-bool Objective::volumeState(const Points& X, VolumeState& s) const {
-  const int n = static_cast<int>(terms_.size()), ng = numVolumeGroups();
-  s.det.resize(n);
-  s.pressure.resize(n);
-  s.ratio.resize(ng);
-  s.curvature.resize(ng);
-  int flat = 0;
-#pragma omp parallel for reduction(+ : flat) schedule(static) if (n >= kParallelMinimum)
-  for (int k = 0; k < n; ++k) {
-    s.det[k] = deformationGradient(X, k).determinant();
-    if (!(s.det[k] > kDetEpsilon)) ++flat;
-  }
-  if (flat) return false;
-  std::vector<double> slope(ng);
-  s.energy = 0.0;
-  for (int g = 0; g < ng; ++g) {
-    double w = 0.0, v = 0.0;
-    for (int i = group_start_[g]; i < group_start_[g + 1]; ++i) {
-      w += terms_[group_terms_[i]].weight;
-      v += terms_[group_terms_[i]].weight * s.det[group_terms_[i]];
-    }
-    const double r = w > 0.0 ? v / w : 1.0, l = std::log(r);
-    s.ratio[g] = r;
-    // phi = (log r)^2: phi' = 2 log r / r, phi'' = 2 (1 - log r) / r^2; dr/d(det J_k) = w_k / W_g
-    // turns W_g kappa phi' into kappa phi' per unit of the term's weight.
-    slope[g] = 2.0 * kappa_ * l / r;
-    s.curvature[g] = w > 0.0 ? 2.0 * kappa_ * (1.0 - l) / (r * r * w) : 0.0;
-    s.energy += w * kappa_ * l * l;
-  }
-  for (int k = 0; k < n; ++k) s.pressure[k] = term_group_[k] >= 0 ? slope[term_group_[k]] : 0.0;
-  return true;
-}
-
 double Objective::energy(const Points& X) const {
   double E = 0.0;
   const int n = static_cast<int>(terms_.size());
 #pragma omp parallel for reduction(+ : E) schedule(static) if (n >= kParallelMinimum)
   for (int k = 0; k < n; ++k)
-    E += terms_[k].weight * energyValue(metric_, deformationGradient(X, k), termStiffness(k));
-  if (!averagesVolume() || !std::isfinite(E)) return E;
-  VolumeState s;
-  return volumeState(X, s) ? E + s.energy : kInf;
+    E += terms_[k].weight * energyValue(metric_, deformationGradient(X, k), kappa_);
+  return E;
 }
 
 std::vector<double> Objective::termEnergies(const Points& X) const {
   std::vector<double> e(terms_.size());
   const int n = static_cast<int>(terms_.size());
 #pragma omp parallel for schedule(static) if (n >= kParallelMinimum)
-  for (int k = 0; k < n; ++k)
-    e[k] = energyValue(metric_, deformationGradient(X, k), termStiffness(k));
-  VolumeState s;
-  if (!averagesVolume() || !volumeState(X, s)) return e;
-  for (int k = 0; k < n; ++k) {
-    if (term_group_[k] < 0) continue;
-    const double l = std::log(s.ratio[term_group_[k]]);
-    e[k] += kappa_ * l * l;
-  }
+  for (int k = 0; k < n; ++k) e[k] = energyValue(metric_, deformationGradient(X, k), kappa_);
   return e;
 }
 
@@ -205,9 +109,6 @@ void Objective::setBlend(std::vector<Mat3> S, const Eigen::VectorXd& weights) {
     for (size_t k = 0; k < terms_.size(); ++k) base_[k] = terms_[k].B;
   }
   S_ = std::move(S);
-  group_start_.clear();  // the per-part volume term is not for blends (averageVolume)
-  group_terms_.clear();
-  term_group_.clear();
   weights_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(n));
   setWeights(weights);
 }

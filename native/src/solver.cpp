@@ -214,19 +214,14 @@ class NewtonSystem {
   // Solutions D (3 #V by k) of Z^T H Z Y = Z^T R, D = Z Y, for the k columns of R (the
   // Newton step's right-hand side -(g + H dx)): zero on the fixed vertices and pinned
   // coordinates.
-  // The assembler's low-rank part (a per-part volume term) goes to the linear solver in the
-  // same unknowns.
   bool direction(const Eigen::MatrixXd& rhs_full, Eigen::MatrixXd& d, bool definite_only) {
-    const Eigen::Index k = rhs_full.cols(), m = assembler_.lowRank().cols();
-    Eigen::MatrixXd rhs(rhs_full.rows(), k + m), y;
-    rhs << rhs_full, assembler_.lowRank();
+    Eigen::MatrixXd rhs = rhs_full, y;
     const SparseMatrix& A = reduce(rhs);
     if (rhs.rows() == 0) {  // the constraints pin every unknown: nothing left to solve
-      d.setZero(rhs_full.rows(), k);
+      d.setZero(rhs_full.rows(), rhs_full.cols());
       return true;
     }
-    linear_.setLowRank(rhs.rightCols(m), assembler_.lowRankScale());
-    if (!linear_.solve(A, rhs.leftCols(k), y, definite_only)) return false;
+    if (!linear_.solve(A, rhs, y, definite_only)) return false;
     d = expand(y);
     return true;
   }

@@ -18,9 +18,9 @@ struct SpectralHessian {
 constexpr int kPairIndex[3][2] = {{7, 5}, {6, 2}, {3, 1}};
 
 // Psi, dPsi/dJ and the PSD-projected Hessian in the SVD frame, with the volume term of stiffness
-// kappa and the pressure term (energy.h). False where Psi is +inf.
+// kappa (energy.h). False where Psi is +inf.
 bool projectedSpectral(Metric m, const Mat3& J, double& psi, Mat3& P, SpectralHessian& S,
-                       double kappa = 0.0, double pressure = 0.0);
+                       double kappa = 0.0);
 
 // H vec(M) as a 3x3 matrix: M taken to the SVD frame, D applied, and back.
 inline Mat3 applySpectral(const SpectralHessian& S, const Mat3& M) {

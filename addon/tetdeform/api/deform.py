@@ -62,12 +62,11 @@ class Deformation:
     transform the group already has in start (None: the identity, i.e. the rest pose). Anchors
     stay where start has them.
 
-    volume_stiffness (kappa >= 0, lsd or imr) adds kappa * (log r)^2 per part, r the volume
-    ratio of each connected piece with one target det U (not per tet, which locks: README,
-    "Volume"), so that volume is kept under axial load too (0: the paper's metric;
-    DEFAULT_VOLUME_STIFFNESS is the value to offer). tet_scale: a (#T, 3, 3) array of per-tet
-    target maps U (finite, det > 0, e.g. from region_scale): each tet then minimises
-    L(J U^-1), i.e. prefers to grow by U (the paper's Sec. 5.1, Fig. 5). With an embedding they are the cage's tets.
+    volume_stiffness (kappa >= 0, lsd or imr) adds kappa * (log det J)^2 per tet, so that volume
+    is kept under axial load too (0: the paper's metric; DEFAULT_VOLUME_STIFFNESS is the value
+    to offer). tet_scale: a (#T, 3, 3) array of per-tet target maps U (finite, det > 0, e.g.
+    from region_scale): each tet then minimises L(J U^-1), i.e. prefers to grow by U (the
+    paper's Sec. 5.1, Fig. 5). With an embedding they are the cage's tets.
 
     examples: a list of example poses (#V, 3) of the mesh (or cage) makes the solve deformation
     learning (the paper's Sec. 5.4, Eq. 9): the edit then follows the examples' style, and the
@@ -312,8 +311,8 @@ def deform(mesh, anchors, handles, targets, metric="lsd", *, embedding=None, sta
 def metrics(mesh, positions, metric="lsd", *, volume_stiffness=0.0, tet_scale=None):
     """Quality of positions (#V, 3): volume_ratio, stretch, min_det, max_det, inverted, energy,
     max_energy and tet_energy (#T,) of the metric. The energies are those a Deformation with the
-    same volume_stiffness and tet_scale minimises (Psi(J U^-1) + kappa (log r)^2 of the tet's
-    part); volume, stretch and det are of J itself."""
+    same volume_stiffness and tet_scale minimises (Psi(J U^-1) + kappa (log det J)^2); volume,
+    stretch and det are of J itself."""
     if not isinstance(mesh, TetMesh):
         raise ValueError(f"mesh must be a TetMesh, got {type(mesh).__name__}")
     X = check.points(positions, "positions", mesh.num_vertices)

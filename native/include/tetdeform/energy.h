@@ -12,10 +12,6 @@
 // -1/2, README "Volume"). It is rotation invariant, 0 at det J = 1, symmetric in log scale (a
 // doubling costs what a halving does) and +inf as det J -> 0, so with kappa > 0 every metric is a
 // barrier metric. kappa = 0 is the plain metric, bit for bit.
-//
-// The derivative functions also take a pressure p and then add p * det J: with p held at the
-// slope of an averaged volume term (objective.h, Objective::averageVolume), the per-tet part of
-// that term's gradient and Hessian, so it goes through the same eigensystem and clamp.
 #pragma once
 #include <string>
 
@@ -44,16 +40,14 @@ constexpr double kDefaultVolumeStiffness = 10.0;
 double energyValue(Metric m, const Mat3& J, double kappa = 0.0);
 
 // Psi(J) and dPsi/dJ. Returns false (and leaves P unset) where Psi is +inf.
-bool energyGradient(Metric m, const Mat3& J, double& psi, Mat3& P, double kappa = 0.0,
-                    double pressure = 0.0);
+bool energyGradient(Metric m, const Mat3& J, double& psi, Mat3& P, double kappa = 0.0);
 
 // Psi, dPsi/dJ and the 9x9 Hessian made positive semi-definite through the analytic eigensystem.
 // Returns false where Psi is +inf.
-bool energyProjected(Metric m, const Mat3& J, double& psi, Mat3& P, Mat9& H, double kappa = 0.0,
-                     double pressure = 0.0);
+bool energyProjected(Metric m, const Mat3& J, double& psi, Mat3& P, Mat9& H, double kappa = 0.0);
 
 // The exact (possibly indefinite) 9x9 Hessian; used by the paper's solver mode. False where +inf.
-bool energyHessian(Metric m, const Mat3& J, Mat9& H, double kappa = 0.0, double pressure = 0.0);
+bool energyHessian(Metric m, const Mat3& J, Mat9& H, double kappa = 0.0);
 
 // Reference projection: the exact Hessian with negative eigenvalues clamped numerically (9x9
 // eigendecomposition). Slow; the tests compare energyProjected against it.

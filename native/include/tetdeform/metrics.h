@@ -22,10 +22,9 @@ struct ResultMetrics {
 // Metrics of positions X (#V by 3) of mesh under metric m. The energies are those the solver
 // minimises for the same problem: with the volume stiffness kappa (energy.h) and, when scale
 // holds #T matrices, of J U_t^-1 (the targets of scaledDeformationTerms); volume, stretch and det
-// are always of J itself; per_part: of the per-part volume term (Objective::averageVolume)
-// instead of the per-tet one.
+// are always of J itself.
 ResultMetrics computeMetrics(const TetMesh& mesh, const Points& X, Metric m, double kappa = 0.0,
-                             const std::vector<Mat3>& scale = {}, bool per_part = false);
+                             const std::vector<Mat3>& scale = {});
 
 // Largest distance of a constrained point from its final target.
 double handleError(const Constraints& c, const Points& X, const Points& rest);

@@ -5,7 +5,6 @@
 // deformation transfer B = A(y)^-1 G^-1 (Eq. 7). One code path serves them all.
 #pragma once
 #include <memory>
-#include <utility>
 #include <vector>
 
 #include "tetdeform/energy.h"
@@ -32,7 +31,6 @@ std::vector<Term> scaledDeformationTerms(const TetMesh& mesh, const std::vector<
 // volume_stiffness kappa >= 0 adds kappa * (log det J)^2 to every term's Psi (energy.h); 0 is the
 // plain metric. It is accepted with the barrier metrics (LSD, IMR) only: the term makes ARAP and
 // STRETCH barriers too, but the solver takes the flip bound only for hasBarrier(metric()).
-// averageVolume() puts the term on the volumes of whole parts instead, which does not lock.
 class Objective {
  public:
   // Plain deformation of mesh under metric m.
@@ -70,39 +68,6 @@ class Objective {
   void setWeights(const Eigen::VectorXd& weights);
   // S_ki: example i's blend matrix of term k.
   const Mat3& blendMatrix(int k, int i) const { return S_[k * numWeights() + i]; }
-  // The volume term per part instead of per tet: sum_g W_g kappa (log r_g)^2 over the parts g
-  // (the terms of one connected piece of the mesh with one target volume change det U; those of
-  // a part of fewer than 64 terms keep the per-tet term), r_g =
-  // sum w_k det J_k / W_g their volume ratio, W_g = sum w_k, in place of each term's
-  // w_k kappa (log det J_k)^2. One volume constraint per tet locks a linear tet mesh (too few
-  // free modes are left to bend its surface, which dents); one per part leaves LSD its local
-  // freedom and holds each part's volume with a uniform pressure (README, "Volume"). A uniform
-  // dilation costs what it did, so kappa means what it did. Psi stays the barrier: the energy
-  // is +inf on any flat or inverted tet. A term's energy (termEnergies) is its Psi plus
-  // kappa (log r_g)^2 of its part. No effect with kappa 0 or with a blend.
-  void averageVolume();
-  bool averagesVolume() const { return !group_start_.empty(); }
-  // The per-tet volume stiffness of term k: kappa, or 0 for a term of a part.
-  double termStiffness(int k) const {
-    return averagesVolume() && term_group_[k] >= 0 ? 0.0 : kappa_;
-  }
-  int numVolumeGroups() const { return static_cast<int>(group_start_.size()) - 1; }
-  // The terms of part g.
-  std::pair<const int*, const int*> groupTerms(int g) const {
-    return {group_terms_.data() + group_start_[g], group_terms_.data() + group_start_[g + 1]};
-  }
-
-  // The per-part volume term at X: per term det J and the pressure p_k = kappa phi'(r_g) of its
-  // part (phi = (log r)^2), per part r_g and the curvature kappa phi''(r_g) / W_g of its
-  // rank-one Hessian (kappa phi'' / W_g) q q^T, q = sum w_k d(det J_k)/dx; and the term's
-  // energy. False (the energy +inf) when some det J is <= kDetEpsilon.
-  struct VolumeState {
-    std::vector<double> det, pressure;     // per term
-    std::vector<double> ratio, curvature;  // per part
-    double energy = 0.0;
-  };
-  bool volumeState(const Points& X, VolumeState& state) const;
-
   // B_k before the blend: M_k(w) multiplies it on the right.
   const Mat3& baseMatrix(int k) const { return base_[k]; }
   // M_k(w) at the given weights.
@@ -118,8 +83,6 @@ class Objective {
   double kappa_ = 0.0;
   std::vector<Mat3> base_, S_;  // with a blend: the terms' own B, and S (#terms * n)
   Eigen::VectorXd weights_;
-  // With averageVolume: the parts' terms (CSR) and each term's part (-1: alone).
-  std::vector<int> group_start_, group_terms_, term_group_;
 };
 
 }  // namespace tetdeform
