@@ -1,4 +1,5 @@
-"""Renders issue 27's arm, bent 90 degrees and twisted 90 through the default Voxel Cage, with
+"""Renders issue 27's arm, bent 90 degrees and twisted 90 through a Voxel Cage of Resolution 16
+(the panel's default before issue 27; 2 voxels across the arm, where facets show most), with
 Smooth Surface off (the linear embedding) and on: Workbench, smooth shading, the studio light and
 the horizontal reflection-check (zebra) matcap. Writes <out>/arm_cage_{linear,smooth}_{studio,
 zebra}.png and prints the figures of what is shown.
@@ -49,7 +50,7 @@ def main():
     scene.render.resolution_x, scene.render.resolution_y = 900, 700
     scene.render.image_settings.file_format = 'PNG'
     camera(scene)
-    arm, empty, anchors, handle, _bend = surfaces.arm_scene(support.scene)
+    arm, empty, anchors, handle, _bend = surfaces.arm_scene(support.scene, cage_resolution=16)
     empty.hide_render = True
     rest = support.positions(arm)
     os.makedirs(options.out, exist_ok=True)
