@@ -16,10 +16,6 @@ import surfaces  # noqa: E402
 from support import addon, check, positions, scene  # noqa: E402
 
 
-def surface_volume(V, F):
-    return float(np.einsum("ij,ij->i", V[F[:, 0]], np.cross(V[F[:, 1]], V[F[:, 2]])).sum() / 6)
-
-
 def show_result(arm):
     for block in arm.data.shape_keys.key_blocks[1:]:
         block.value = 1.0 if block.name == arm.tetdeform.result_shape_key else 0.0
@@ -50,7 +46,8 @@ def smooth_and_linear():
               f"{label}: the shown hand is where the Empty puts it")
         check(np.abs(now[anchors] - rest[anchors]).max() < 1e-6,
               f"{label}: the shown anchors stay")
-        volume = surface_volume(now, F) / surface_volume(rest, F)
+        volume = (surfaces.surface_figures.enclosed_volume(now, F)
+                  / surfaces.surface_figures.enclosed_volume(rest, F))
         check(abs(volume - 1) < 0.01, f"{label}: the shown volume {volume:.4f} within 1%")
     check(results[False]["crease"] > 6.0, "Smooth Surface off creases along the cage's tets")
     check(results[True]["crease"] <= 2.0, "Smooth Surface on: crease figure <= 2")

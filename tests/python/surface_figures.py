@@ -51,6 +51,12 @@ def arm_bend(bend=90.0, twist=90.0):
     return rotation(1, bend) @ rotation(2, twist)
 
 
+def enclosed_volume(V, F):
+    """Volume a closed, outward-oriented surface V (#V, 3), F (#F, 3) encloses."""
+    V = np.asarray(V)
+    return float(np.einsum("ij,ij->i", V[F[:, 0]], np.cross(V[F[:, 1]], V[F[:, 2]])).sum() / 6)
+
+
 def interior_edges(F):
     """(edges (#E, 2), opposite (#E, 2), faces (#E, 2)) of the edges with exactly two faces:
     the edge's vertices, the two faces' third vertices, and the faces."""

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import tetdeform as td
-from surface_figures import arm, arm_bend, arm_constraints, crease_figure
+from surface_figures import arm, arm_bend, arm_constraints, crease_figure, enclosed_volume
 
 
 @pytest.fixture(scope="module")
@@ -27,10 +27,6 @@ def _solve(scene, smoothness):
     return result, figure
 
 
-def _surface_volume(V, F):
-    return float(np.einsum("ij,ij->i", V[F[:, 0]], np.cross(V[F[:, 1]], V[F[:, 2]])).sum() / 6)
-
-
 def test_the_default_cage_bends_the_arm_without_creases(arm_in_cage):
     V, F, anchors, handle, _cage = arm_in_cage
     linear, (linear_ratio, linear_across, _) = _solve(arm_in_cage, 0.0)
@@ -44,7 +40,7 @@ def test_the_default_cage_bends_the_arm_without_creases(arm_in_cage):
     assert np.abs(smooth.points[anchors] - V[anchors]).max() <= 1e-6
     # The same cage deformation, shown another way.
     assert np.abs(smooth.positions - linear.positions).max() <= 1e-9
-    assert abs(_surface_volume(smooth.points, F) / _surface_volume(V, F) - 1) < 0.01
+    assert abs(enclosed_volume(smooth.points, F) / enclosed_volume(V, F) - 1) < 0.01
 
 
 def test_a_session_shows_what_deform_shows(arm_in_cage):

@@ -32,7 +32,8 @@ from .transfer import deformation_gradients, rigid_fit, transfer
 from .validate import METRICS
 
 __all__ = ["TetMesh", "Embedding", "Deformation", "DeformResult", "CancelToken", "METRICS",
-           "DEFAULT_VOLUME_STIFFNESS", "DEFAULT_SMOOTHNESS", "tetrahedralize", "cage", "embed", "deform", "metrics",
+           "DEFAULT_VOLUME_STIFFNESS", "DEFAULT_SMOOTHNESS", "tetrahedralize", "cage", "embed",
+           "deform", "metrics",
            "check_surface", "bar", "boundary_faces", "vertex_distortion", "region_scale",
            "CompatibleState", "MorphResult", "compatible_state", "fit_cage", "interpolate",
            "morph_sequence", "deformation_gradients", "transfer", "rigid_fit", "meshik",

@@ -43,8 +43,9 @@ std::vector<Mat3> vertexGradients(const TetMesh& cage, const Points& cageX);
 // with X the rest of cage (the positions e was embedded in) and p = sum_k b_k X_k. s = 1 is
 // Phong deformation, s = 0 the linear embedding. Either way p' is linear in cageX, continuous
 // across cage faces and exact for affine motions of the cage (then every F_k is the same and
-// the second sum vanishes); with s = 1 the bending no longer sits on the cage's faces. Written
-// into out (#P by 3).
+// the second sum vanishes). At s = 1 the kink at a cage face is, to leading order, the linear
+// embedding's with the opposite sign; a blend between cancels most of it. Written into out
+// (#P by 3).
 void applySmoothEmbedding(const Embedding& e, const TetMesh& cage, const Eigen::VectorXd& smoothness,
                           const Points& cageX, Eigen::Ref<Points> out);
 

@@ -136,11 +136,10 @@ void applySmoothEmbedding(const Embedding& e, const TetMesh& cage, const Eigen::
     throw std::invalid_argument("applySmoothEmbedding: " + std::to_string(smoothness.size()) +
                                 " smoothness values for " + std::to_string(cage.numVertices()) +
                                 " cage vertices");
-  if (e.vertices.size() > 0 && (e.vertices.minCoeff() < 0 || e.vertices.maxCoeff() >= cage.numVertices()))
-    throw std::out_of_range("applySmoothEmbedding: the embedding refers to cage vertices beyond the " +
-                            std::to_string(cage.numVertices()) + " of the cage");
-  applyEmbedding(e, cageX, out);  // checks out's rows and cageX's
+  // vertexGradients checks that cageX is the cage's; applyEmbedding then checks the
+  // embedding's vertices against it and out's rows.
   const std::vector<Mat3> F = vertexGradients(cage, cageX);
+  applyEmbedding(e, cageX, out);
   const Points& rest = cage.rest();
 #pragma omp parallel for schedule(static)
   for (Eigen::Index p = 0; p < n; ++p) {
