@@ -9,6 +9,7 @@ import sys
 import numpy as np
 
 import tetdeform.api as td
+from conftest import NUMERICAL
 from surface_figures import arm, arm_bend, arm_constraints
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -32,6 +33,7 @@ def bent_arm(resolution, **options):
     return cage, result
 
 
+@NUMERICAL  # the Resolution 64 solve; smaller cage solves cross the sparse basis too
 def test_fine_cage_solves_as_the_dense_basis_did():
     cage, result = bent_arm(64)
     assert cage.num_tets == 38016
@@ -53,6 +55,7 @@ def peak_megabytes(resolution):
     return int(out[-2]), int(out[-1]) / 1024.0
 
 
+@NUMERICAL  # peak memory means nothing under ASan's shadow memory, and took 122 s there
 def test_fine_cage_memory_grows_with_its_tets():
     """From Resolution 48 to 96 the dense basis took 15.5 kB more a tet (its Z^T H Z dense over
     each group of rows: 1.42 GB at 96, past 9 GB at 128); the sparse one takes 3.4 kB."""
